@@ -1,0 +1,66 @@
+"""The `hlp` command: one subcommand per stage. Parses, loads params, calls the stage."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from pipeline.errors import HlpError
+from pipeline.params import IngestParams, load_section
+
+
+def _ingest(args: argparse.Namespace) -> int:
+    from pipeline.ingest.run import run
+
+    params = IngestParams.from_dict(load_section(args.params, "ingest"))
+    if args.workers is not None:
+        params = IngestParams.from_dict({**load_section(args.params, "ingest"),
+                                         "workers": args.workers})
+    t0 = time.perf_counter()
+    report = run(params, args.source, args.out, rrd_path=args.rrd, quiet=args.quiet)
+    elapsed = time.perf_counter() - t0
+    print(
+        f"ingest: {report['trials_found']} trials found, {report['trials_ok']} ok, "
+        f"{report['trials_quarantined']} quarantined "
+        f"{json.dumps(report['quarantined_by_reason'])}; "
+        f"{report['structured_success_ok']} structured successes; "
+        f"{report['frames_written']} frames; {elapsed:.1f} s",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hlp", description="Human-like planning pipeline (Hasan et al., ICRA 2020)."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("ingest", help="raw VR dataset (zip or folder) -> validated tables")
+    p.add_argument("--source", required=True, help="dataset zip or unpacked folder")
+    p.add_argument("--out", required=True, help="output folder (replaced atomically)")
+    p.add_argument("--rrd", default=None, help="write a rerun recording of selected trials")
+    p.add_argument("--params", default="params.yaml", help="params file (section 'ingest')")
+    p.add_argument("--workers", type=int, default=None, help="override ingest.workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_ingest)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except HlpError as exc:
+        print(f"hlp {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"hlp {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,447 @@
+"""Ingest one participant: read, validate and assemble every trial, write frames and MCAP.
+
+This runs in a worker process (participants are independent). Files of one shape across
+all the participant's trials are parsed in one call (`csvfast`); per-trial checks then work
+on numpy views. A fault in one trial quarantines that trial only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pipeline import mcap_io, schemas
+from pipeline.dataset import (
+    BODIES,
+    INTERACTION_HEADER,
+    INTERACTION_TYPES,
+    LAYOUT_HEADER,
+    MOVEMENT_RE,
+    OBJECTS,
+    OBSTACLES,
+    POSE_FIELDS,
+    SCENE_ITEMS,
+    TARGET,
+    TRACKER_HEADER,
+    TRACKERS,
+    ARM_PARTS,
+    object_header,
+    trial_dir,
+)
+from pipeline.ingest.csvfast import CsvFile, ParsedBatch, parse_many, split_csv
+from pipeline.ingest.faults import Fault, TrialFault
+from pipeline.ingest.results import Participant, ResultsRow, parse_results
+from pipeline.ingest.source import DatasetSource, SourceSpec
+
+POSE_TEXT = pa.schema([(n, pa.string()) for n in ("time", *POSE_FIELDS)])
+LAYOUT = pa.schema(
+    [("object", pa.string())] + [(n, pa.float64()) for n in LAYOUT_HEADER.split(",")[1:]]
+)
+LOG = pa.schema(
+    [
+        ("start_time", pa.float64()),
+        ("end_time", pa.float64()),
+        ("dominant_object", pa.string()),
+        ("non_dominant_object", pa.string()),
+        ("interaction_type", pa.string()),
+    ]
+)
+
+
+@dataclasses.dataclass
+class TrialFiles:
+    """The split CSV files of one trial (bodies not yet parsed)."""
+
+    trial: int
+    tracks: dict[str, CsvFile]  # source stem (HandTracker, Target, ...) -> file
+    grid: CsvFile
+    scene: CsvFile
+    log: CsvFile
+
+
+@dataclasses.dataclass
+class ParticipantResult:
+    """What a worker hands back: small tables and counts (frames and MCAP are on disk)."""
+
+    participant: str
+    trials: list[dict]
+    objects: pa.Table
+    interactions: pa.Table
+    samples_read: int
+    messages_written: int
+    ignored_files: list[str]
+    problems: list[str]
+
+
+def ingest_participant(
+    spec: SourceSpec,
+    participant: str,
+    info: Participant | None,
+    out_dir: str,
+    compression: str,
+    level: int,
+) -> ParticipantResult:
+    """Ingest every trial of `participant`; write frames/<p>.parquet and mcap/<p>/TNNN.mcap."""
+    source = DatasetSource(spec)
+    try:
+        return _ingest(source, participant, info, Path(out_dir), compression, level)
+    finally:
+        source.close()
+
+
+def _trial_members(source: DatasetSource, participant: str) -> dict[int, list[str]]:
+    by_trial: dict[int, list[str]] = {}
+    prefix = participant + "/"
+    for member in source.members:
+        if not member.startswith(prefix):
+            continue
+        parts = member.split("/")
+        if len(parts) >= 3 and len(parts[1]) == 4 and parts[1][0] == "T" and parts[1][1:].isdigit():
+            by_trial.setdefault(int(parts[1][1:]), []).append(member)
+    return by_trial
+
+
+def _gather(source: DatasetSource, participant: str, trial: int, members: list[str],
+            ignored: list[str]) -> TrialFiles:
+    """Split the trial's files and check names and headers; raise TrialFault on a fault."""
+    t = trial_dir(trial)
+    base = f"{participant}/{t}"
+    expected = {
+        "grid": f"{base}/scene/grid_objects_layout_{t}.csv",
+        "scene": f"{base}/scene/scene_layout_{t}.csv",
+        "log": f"{base}/movement/interaction_log_{t}.csv",
+    }
+    tracks: dict[str, str] = {}
+    for member in members:
+        name = member.rsplit("/", 1)[-1]
+        if member in expected.values():
+            continue
+        m = MOVEMENT_RE.match(name)
+        if member.startswith(f"{base}/movement/") and m and int(m["trial"]) == trial:
+            if m["stem"] not in BODIES:
+                raise TrialFault(
+                    "unknown_object",
+                    f"{member}: unknown object '{m['stem']}'; known: {sorted(BODIES)}",
+                )
+            tracks[m["stem"]] = member
+        else:
+            ignored.append(member)
+    present = set(members)
+    for stem in (*TRACKERS, TARGET):
+        if stem not in tracks:
+            raise TrialFault("missing_file", f"{base}/movement/{stem}_movement_{t}.csv is missing")
+    for key, member in expected.items():
+        if member not in present:
+            raise TrialFault("missing_file", f"{member} is missing")
+    files = {k: split_csv(m, source.read(m)) for k, m in expected.items()}
+    _check_header(files["grid"], LAYOUT_HEADER)
+    _check_header(files["scene"], LAYOUT_HEADER)
+    _check_header(files["log"], INTERACTION_HEADER)
+    split = {}
+    for stem, member in tracks.items():
+        f = split_csv(member, source.read(member))
+        _check_header(f, TRACKER_HEADER if stem in TRACKERS else object_header(stem))
+        if f.n_rows == 0:
+            raise TrialFault("bad_csv", f"{member}: no data rows (truncated?)")
+        split[stem] = f
+    return TrialFiles(trial, split, files["grid"], files["scene"], files["log"])
+
+
+def _check_header(f: CsvFile, expected: str) -> None:
+    if f.header.strip() != expected:
+        raise TrialFault("bad_csv", f"{f.member} line 1: header {f.header!r}, expected {expected!r}")
+
+
+def _ingest(source, participant, info, out: Path, compression, level) -> ParticipantResult:
+    by_trial = _trial_members(source, participant)
+    results_member = f"{participant}/trial_results.csv"
+    problems: list[str] = []
+    if results_member in source.members:
+        results, problems = parse_results(source.read(results_member), results_member)
+    else:
+        results = {}
+        problems.append(f"{results_member} is missing")
+    ignored: list[str] = []
+    rows: dict[int, dict] = {}
+    pending: list[TrialFiles] = []
+    for trial in sorted(set(by_trial) | set(results)):
+        row = _base_row(participant, trial, results.get(trial), info)
+        rows[trial] = row
+        fault = _trial_level_fault(participant, trial, results, by_trial, info, results_member)
+        if fault is None:
+            try:
+                pending.append(_gather(source, participant, trial, by_trial[trial], ignored))
+            except TrialFault as exc:
+                fault = exc.fault
+        if fault is not None:
+            _quarantine(row, fault)
+    ignored.extend(m for m in source.members if m.startswith(participant + "/")
+                   and m.count("/") == 1 and m != results_member)
+
+    movement_files = [f for tf in pending for f in tf.tracks.values()]
+    movement = parse_many(movement_files, POSE_TEXT, numeric_text=POSE_TEXT.names)
+    layouts = parse_many([f for tf in pending for f in (tf.grid, tf.scene)], LAYOUT)
+    logs = parse_many([tf.log for tf in pending], LOG, nullable=frozenset({"end_time"}))
+
+    pose = _PoseArrays(movement)
+    layout_tab = layouts.table
+    log_tab = logs.table
+    frames, objects, interactions = [], [], []
+    messages = 0
+    k_move = 0
+    (out / "mcap" / participant).mkdir(parents=True, exist_ok=True)
+    (out / "frames").mkdir(parents=True, exist_ok=True)
+    for k, tf in enumerate(pending):
+        n_files = len(tf.tracks)
+        parts = dict(zip(tf.tracks, movement.parts[k_move : k_move + n_files], strict=True))
+        k_move += n_files
+        row = rows[tf.trial]
+        try:
+            for part in (*parts.values(), layouts.parts[2 * k], layouts.parts[2 * k + 1],
+                         logs.parts[k]):
+                if isinstance(part, Fault):
+                    raise TrialFault(part.code, part.message)
+            trial_frames, tracks = _assemble_tracks(tf, parts, pose)
+            grid, scene = _layout_rows(tf, layout_tab, layouts.parts[2 * k], layouts.parts[2 * k + 1])
+            events = _log_rows(tf, log_tab, logs.parts[k])
+        except TrialFault as exc:
+            _quarantine(row, exc.fault)
+            continue
+        n = trial_frames.num_rows
+        times = pose.time[parts["HandTracker"][0] : parts["HandTracker"][0] + n]
+        obstacles = [r for r in grid if r["kind"] == "obstacle"]
+        target = next(r for r in grid if r["kind"] == "target")
+        start = next((r for r in scene if r["object"] == "StartPoint"), None)
+        row.update(
+            n_samples=n,
+            t_first=float(times[0]),
+            duration=float(times[-1] - times[0]),
+            n_repeated=int(sum(trial_frames.column(f"{b}_repeated").to_numpy().sum()
+                               for b in TRACKERS.values())),
+            n_short_object_files=sum(1 for s, p in parts.items() if s in OBJECTS and p[1] < n),
+            n_interactions=len(events),
+            n_obstacles=len(obstacles),
+            target_x=target["x"],
+            target_z=target["z"],
+            start_x=start["x"] if start else None,
+            start_z=start["z"] if start else None,
+        )
+        for r in (*grid, *scene):
+            r.update(participant=participant, trial=tf.trial)
+        for e in events:
+            e.update(participant=participant, trial=tf.trial)
+        frames.append(trial_frames.append_column("participant", pa.array(
+            [participant] * n, pa.string())).append_column("trial", pa.array(
+                np.full(n, tf.trial, np.int16))))
+        objects.extend((*grid, *scene))
+        interactions.extend(events)
+        messages += mcap_io.write_mcap(
+            out / "mcap" / participant / f"{trial_dir(tf.trial)}.mcap",
+            tracks,
+            _mcap_metadata(row, grid, scene, events),
+            compression,
+            level,
+        )
+    if frames:
+        table = schemas.conform(pa.concat_tables(frames), schemas.FRAMES, "frames")
+        pq.write_table(table, out / "frames" / f"{participant}.parquet", compression="zstd")
+    return ParticipantResult(
+        participant=participant,
+        trials=list(rows.values()),
+        objects=schemas.conform(pa.Table.from_pylist(objects, schemas.OBJECTS), schemas.OBJECTS,
+                                "objects"),
+        interactions=schemas.conform(
+            pa.Table.from_pylist(interactions, schemas.INTERACTIONS), schemas.INTERACTIONS,
+            "interactions"),
+        samples_read=int(movement.table.num_rows),
+        messages_written=messages,
+        ignored_files=ignored,
+        problems=problems,
+    )
+
+
+def _base_row(participant: str, trial: int, res: ResultsRow | None, info: Participant | None):
+    row = {name: None for name in schemas.TRIALS.names}
+    row.update(participant=participant, trial=trial, status="ok")
+    if res is not None:
+        row.update(res.values)
+    if info is not None:
+        row.update(handedness=info.handedness, age=info.age, gender=info.gender)
+    return row
+
+
+def _trial_level_fault(participant, trial, results, by_trial, info, results_member):
+    base = f"{participant}/{trial_dir(trial)}"
+    if info is None:
+        return Fault("unknown_participant", f"{participant} is not in participant_list.csv")
+    if trial not in results:
+        return Fault("not_in_results", f"{base}: folder present but no row in {results_member}")
+    if trial not in by_trial:
+        return Fault(
+            "no_folder",
+            f"{results_member} line {results[trial].line}: trial {trial} has no folder {base}",
+        )
+    return results[trial].fault
+
+
+def _quarantine(row: dict, fault: Fault) -> None:
+    row.update(status="quarantined", reason_code=fault.code, reason=fault.message)
+
+
+class _PoseArrays:
+    """Numeric views of the parsed movement batch: time (n,) and pose (n, 6) float64."""
+
+    def __init__(self, batch: ParsedBatch):
+        table = batch.table.combine_chunks()
+        self.text = table
+        values = np.column_stack(
+            [table.column(n).cast(pa.float64()).to_numpy() for n in table.column_names]
+        ) if table.num_rows else np.zeros((0, 7))
+        self.time = values[:, 0]
+        self.pose = values[:, 1:]
+
+
+def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
+    """The trial's frames (wide, one row per tracker sample) and its MCAP tracks."""
+    t_start, n = parts["HandTracker"]
+    time = pose.time[t_start : t_start + n]
+    step = np.diff(time)
+    if (step <= 0).any():
+        i = int(np.argmax(step <= 0))
+        raise TrialFault(
+            "time_order",
+            f"{tf.tracks['HandTracker'].member} line {i + 3}: time {time[i + 1]!r} does not "
+            f"increase from {time[i]!r} (line {i + 2})",
+        )
+    columns: dict[str, np.ndarray] = {"frame": np.arange(n, dtype=np.int32), "time": time}
+    tracks = []
+    for stem, key in BODIES.items():
+        part = parts.get(stem)
+        block = np.full((n, 6), np.nan)
+        if part is not None:
+            start, m = part
+            member = tf.tracks[stem].member
+            allowed = (n,) if stem in TRACKERS else (n, n - 1)
+            if m not in allowed:
+                raise TrialFault(
+                    "time_base",
+                    f"{member}: {m} rows, HandTracker has {n}"
+                    + ("" if stem in TRACKERS else f" (an object file may have {n - 1})"),
+                )
+            own_time = pose.time[start : start + m]
+            if not np.array_equal(own_time, time[:m]):
+                i = int(np.argmax(own_time != time[:m]))
+                raise TrialFault(
+                    "time_base",
+                    f"{member} line {i + 2}: time {own_time[i]!r} differs from HandTracker's "
+                    f"{time[i]!r}",
+                )
+            block[:m] = pose.pose[start : start + m]
+            text = [c.chunk(0) for c in pose.text.slice(start, m).columns]
+            tracks.append(
+                mcap_io.Track(f"/{key}", mcap_io.seconds_to_ns(own_time),
+                              mcap_io.pose_payloads(text))
+            )
+        for j, field in enumerate(POSE_FIELDS):
+            columns[f"{key}_{field}"] = block[:, j]
+        if stem in TRACKERS:
+            repeated = np.zeros(n, dtype=bool)
+            repeated[1:] = (block[1:] == block[:-1]).all(axis=1)
+            columns[f"{key}_repeated"] = repeated
+    arrays = {
+        name: pa.array(v, mask=np.isnan(v)) if v.dtype == np.float64 and name != "time"
+        else pa.array(v)
+        for name, v in columns.items()
+    }
+    return pa.table(arrays), tracks
+
+
+def _layout_rows(tf: TrialFiles, table: pa.Table, grid_part, scene_part):
+    grid = _rows(table, grid_part)
+    scene = _rows(table, scene_part)
+    names = [r["object"] for r in grid]
+    for i, r in enumerate(grid):
+        if r["object"] not in OBJECTS:
+            raise TrialFault(
+                "unknown_object",
+                f"{tf.grid.member} line {i + 2}: unknown object '{r['object']}'; "
+                f"known: {sorted(OBJECTS)}",
+            )
+        r.update(layout="grid", row_index=i, kind="target" if r["object"] == TARGET else "obstacle")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise TrialFault("bad_csv", f"{tf.grid.member}: object(s) {dup} listed more than once")
+    if TARGET not in names:
+        raise TrialFault("bad_csv", f"{tf.grid.member}: no '{TARGET}' row")
+    for i, r in enumerate(scene):
+        if r["object"] not in SCENE_ITEMS:
+            raise TrialFault(
+                "unknown_object",
+                f"{tf.scene.member} line {i + 2}: unknown scene item '{r['object']}'; "
+                f"known: {sorted(SCENE_ITEMS)}",
+            )
+        r.update(layout="scene", row_index=i, kind=SCENE_ITEMS[r["object"]])
+    moving = {s for s in tf.tracks if s in OBJECTS}
+    for name in sorted(set(names) - moving):
+        raise TrialFault(
+            "missing_file",
+            f"{tf.grid.member} lists '{name}' but its movement file is missing",
+        )
+    for name in sorted(moving - set(names)):
+        raise TrialFault(
+            "unknown_object",
+            f"{tf.tracks[name].member}: object '{name}' is not in {tf.grid.member}",
+        )
+    return grid, scene
+
+
+def _rows(table: pa.Table, part) -> list[dict]:
+    start, n = part
+    return table.slice(start, n).to_pylist()
+
+
+def _log_rows(tf: TrialFiles, table: pa.Table, part) -> list[dict]:
+    events = _rows(table, part)
+    for i, e in enumerate(events):
+        where = f"{tf.log.member} line {i + 2}"
+        if e["interaction_type"] not in INTERACTION_TYPES:
+            raise TrialFault(
+                "unknown_object",
+                f"{where}: interaction_type '{e['interaction_type']}' is not one of "
+                f"{sorted(INTERACTION_TYPES)}",
+            )
+        if e["non_dominant_object"] not in OBJECTS:
+            raise TrialFault(
+                "unknown_object", f"{where}: unknown object '{e['non_dominant_object']}'"
+            )
+        if e["dominant_object"] not in OBJECTS and e["dominant_object"] not in ARM_PARTS:
+            raise TrialFault(
+                "unknown_object", f"{where}: unknown dominant_object '{e['dominant_object']}'"
+            )
+        e["event"] = i
+    return events
+
+
+def _mcap_metadata(row: dict, grid: list[dict], scene: list[dict], events: list[dict]):
+    keys = ("participant", "trial", "block", "outcome", "shared_trial", "trial_name",
+            "handedness", "n_samples", "t_first", "duration")
+    layout_keys = ("object", "x", "y", "z", "width", "height", "depth")
+    return {
+        "trial": {k: "" if row[k] is None else str(row[k]) for k in keys},
+        "scene": {
+            "grid_objects_layout": json.dumps([{k: r[k] for k in layout_keys} for r in grid]),
+            "scene_layout": json.dumps([{k: r[k] for k in layout_keys} for r in scene]),
+            "frame": "Unity: x right, y up, z away from the participant; metres, degrees",
+        },
+        "interaction_log": {
+            "events": json.dumps(
+                [{k: e[k] for k in ("start_time", "end_time", "dominant_object",
+                                    "non_dominant_object", "interaction_type")} for e in events]
+            )
+        },
+    }

@@ -1,0 +1,225 @@
+"""The ingest stage: the raw dataset (zip or folder) into validated tables, MCAP and rerun.
+
+Outputs under `out`:
+    trials.parquet        one row per trial found, ok or quarantined (with reason)
+    frames/<p>.parquet    per-sample tracks of every ok trial, one file per participant
+    objects.parquet       grid and scene layout rows of every ok trial
+    interactions.parquet  interaction log rows of every ok trial
+    mcap/<p>/TNNN.mcap    MCAP copy of every ok trial
+    report.json           counts (DVC metric)
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing
+import os
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from pipeline import rerun_io, schemas
+from pipeline.atomic import atomic_dir
+from pipeline.dataset import BODIES, PARTICIPANT_RE, TRIAL_DIR_RE
+from pipeline.errors import SourceError
+from pipeline.ingest.faults import CODES
+from pipeline.ingest.participant import ParticipantResult, ingest_participant
+from pipeline.ingest.results import read_participants
+from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
+from pipeline.params import IngestParams
+
+
+def progress_enabled(quiet: bool) -> bool:
+    """Progress bars unless --quiet or CI=true."""
+    return not quiet and os.environ.get("CI", "").lower() not in ("1", "true")
+
+
+def run(
+    params: IngestParams,
+    source_path: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    rrd_path: str | os.PathLike | None = None,
+    quiet: bool = False,
+) -> dict:
+    """Ingest the dataset at `source_path` into `out_dir`; return the report."""
+    spec = open_spec(source_path)
+    source = DatasetSource(spec)
+    try:
+        participants = read_participants(source.read(ROOT_MARKER), ROOT_MARKER)
+        folders = sorted({m.split("/", 1)[0] for m in source.members if "/" in m})
+        ignored_top = sorted(
+            m for m in source.members
+            if ("/" not in m and m not in (ROOT_MARKER, "README.md"))
+            or ("/" in m and not PARTICIPANT_RE.match(m.split("/", 1)[0]))
+        )
+        todo = [p for p in folders if PARTICIPANT_RE.match(p)]
+        sizes = defaultdict(int)
+        for member, size in source.members.items():
+            sizes[member.split("/", 1)[0]] += size
+    finally:
+        source.close()
+    if not todo:
+        raise SourceError(f"source '{source_path}' holds no participant folders (sub_XX/)")
+
+    out_dir = Path(out_dir)
+    with atomic_dir(out_dir) as tmp:
+        results = _run_workers(params, spec, todo, participants, sizes, tmp, quiet)
+        trials = _trials_table(results)
+        pq.write_table(trials, tmp / "trials.parquet")
+        pq.write_table(
+            pa.concat_tables([r.objects for r in results]), tmp / "objects.parquet"
+        )
+        pq.write_table(
+            pa.concat_tables([r.interactions for r in results]), tmp / "interactions.parquet"
+        )
+        report = _report(spec.path, trials, results, participants, ignored_top)
+        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    if rrd_path is not None:
+        save_recording(out_dir, params.rerun_trials, rrd_path)
+    return report
+
+
+def _run_workers(params, spec, todo, participants, sizes, tmp, quiet) -> list[ParticipantResult]:
+    order = sorted(todo, key=lambda p: -sizes[p])  # largest first balances the two workers
+    args = [
+        (spec, p, participants.get(p), str(tmp), params.mcap_compression, params.mcap_zstd_level)
+        for p in order
+    ]
+    bar = tqdm(total=len(args), desc="ingest", unit="participant",
+               disable=not progress_enabled(quiet))
+    results = []
+    if params.workers == 1:
+        for a in args:
+            results.append(ingest_participant(*a))
+            bar.update()
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(params.workers, mp_context=ctx) as pool:
+            for fut in cf.as_completed([pool.submit(ingest_participant, *a) for a in args]):
+                results.append(fut.result())
+                bar.update()
+    bar.close()
+    return sorted(results, key=lambda r: r.participant)
+
+
+def _trials_table(results: list[ParticipantResult]) -> pa.Table:
+    rows = [row for r in results for row in r.trials]
+    table = pa.Table.from_pylist(rows, schema=schemas.TRIALS)
+    table = table.sort_by([("participant", "ascending"), ("trial", "ascending")])
+    return schemas.conform(table, schemas.TRIALS, "trials")
+
+
+def _report(source: str, trials: pa.Table, results, participants, ignored_top) -> dict:
+    df = trials.select(
+        ["participant", "trial", "block", "outcome", "status", "reason_code", "reason",
+         "n_samples", "n_repeated", "n_short_object_files"]
+    ).to_pylist()
+    by_participant: dict = defaultdict(lambda: defaultdict(Counter))
+    by_block: dict = defaultdict(Counter)
+    outcomes: dict = defaultdict(Counter)
+    for row in df:
+        block = row["block"] or "unknown"
+        by_participant[row["participant"]][block][row["status"]] += 1
+        by_block[block][row["status"]] += 1
+        outcomes[block][row["outcome"] or "unknown"] += 1
+    ok = [r for r in df if r["status"] == "ok"]
+    quarantined = [r for r in df if r["status"] != "ok"]
+    structured_success_ok = sum(
+        1 for r in ok if r["block"] == "structured" and r["outcome"] == "Success"
+    )
+    samples_kept = sum(r["n_samples"] for r in ok)
+    return {
+        "source": Path(source).name,
+        "trials_found": len(df),
+        "trials_ok": len(ok),
+        "trials_quarantined": len(quarantined),
+        "structured_success_ok": structured_success_ok,
+        "participants": len(results),
+        "participants_listed_without_data": sorted(
+            set(participants) - {r.participant for r in results}
+        ),
+        "by_block": {b: dict(c) for b, c in sorted(by_block.items())},
+        "outcomes_by_block": {b: dict(sorted(c.items())) for b, c in sorted(outcomes.items())},
+        "by_participant": {
+            p: {b: dict(c) for b, c in sorted(blocks.items())}
+            for p, blocks in sorted(by_participant.items())
+        },
+        "quarantined_by_reason": {
+            code: sum(1 for r in quarantined if r["reason_code"] == code)
+            for code in CODES
+            if any(r["reason_code"] == code for r in quarantined)
+        },
+        "quarantined": {
+            f"{r['participant']}/T{r['trial']:03d}": r["reason"] for r in quarantined
+        },
+        "samples_read": sum(r.samples_read for r in results),
+        "frames_written": samples_kept,
+        "repeated_tracker_samples": sum(r["n_repeated"] for r in ok),
+        "object_files_one_row_short": sum(r["n_short_object_files"] for r in ok),
+        "mcap_files": len(ok),
+        "mcap_messages": sum(r.messages_written for r in results),
+        "ignored_files": sorted([*ignored_top, *(f for r in results for f in r.ignored_files)]),
+        "source_problems": [p for r in results for p in r.problems],
+    }
+
+
+def read_trial_frames(out_dir: Path, participant: str, trial: int) -> pa.Table:
+    """The frames of one ok trial from an ingest output folder."""
+    path = Path(out_dir) / "frames" / f"{participant}.parquet"
+    table = pq.read_table(path, filters=[("trial", "=", trial)])
+    return table.sort_by("frame")
+
+
+def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[str]:
+    """Write logs/ingest.rrd for the selected ok trials; return the ones logged."""
+    out_dir = Path(out_dir)
+    trials = pq.read_table(out_dir / "trials.parquet")
+    objects = pq.read_table(out_dir / "objects.parquet")
+    ok = {
+        f"{p}/T{t:03d}"
+        for p, t, s in zip(*(trials.column(c).to_pylist() for c in
+                             ("participant", "trial", "status")), strict=True)
+        if s == "ok"
+    }
+    chosen = [ref for ref in selection if ref in ok]
+    if not chosen and ok:
+        chosen = sorted(ok)[:1]
+    views = []
+    for ref in chosen:
+        participant, t = ref.split("/")
+        trial = int(TRIAL_DIR_RE.match(t).group(1))
+        views.append(_trial_tracks(out_dir, trials, objects, participant, trial))
+    rerun_io.save_trials(rrd_path, views)
+    return chosen
+
+
+def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.TrialTracks:
+    frames = read_trial_frames(out_dir, participant, trial)
+    sel = pc.and_(pc.equal(objects["participant"], participant), pc.equal(objects["trial"], trial))
+    layout = objects.filter(sel).to_pylist()
+    row = trials.filter(pc.and_(pc.equal(trials["participant"], participant),
+                                pc.equal(trials["trial"], trial))).to_pylist()[0]
+    bodies, yaw = {}, {}
+    for key in BODIES.values():
+        cols = [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
+        bodies[key] = np.column_stack(cols).astype(np.float64)
+        yaw[key] = frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
+    info = "\n".join(
+        f"- **{k}**: {row[k]}" for k in ("participant", "trial", "block", "outcome",
+                                          "shared_trial", "trial_name", "handedness",
+                                          "n_samples", "duration")
+    )
+    return rerun_io.TrialTracks(
+        name=f"{participant}_T{trial:03d}",
+        time=frames.column("time").to_numpy(),
+        bodies=bodies,
+        yaw_deg=yaw,
+        layout=layout,
+        info=info,
+    )

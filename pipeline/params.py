@@ -1,0 +1,82 @@
+"""Typed, frozen parameters per stage, mirroring the sections of params.yaml.
+
+Each dataclass validates itself on construction and `from_dict` rejects unknown keys, so a
+typo in params.yaml fails loudly with the valid choices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from pipeline.errors import ParamsError
+
+T = TypeVar("T")
+_TRIAL_REF = re.compile(r"^sub_\d{2}/T\d{3}$")
+
+
+def _from_dict(cls: type[T], section: str, values: dict[str, Any] | None) -> T:
+    values = dict(values or {})
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ParamsError(
+            f"params '{section}': unknown key(s) {unknown}; valid keys: {sorted(names)}"
+        )
+    for f in dataclasses.fields(cls):
+        if f.name in values and isinstance(values[f.name], list):
+            values[f.name] = tuple(values[f.name])
+    return cls(**values)
+
+
+@dataclasses.dataclass(frozen=True)
+class IngestParams:
+    """Section `ingest` of params.yaml.
+
+    Attributes:
+        workers: worker processes (participants are parsed in parallel).
+        rerun_trials: trials ('sub_01/T025') drawn in logs/ingest.rrd.
+        mcap_compression: 'zstd' or '' (none) for the MCAP chunks.
+        mcap_zstd_level: zstd level for the MCAP chunks.
+    """
+
+    workers: int = 2
+    rerun_trials: tuple[str, ...] = ("sub_01/T025", "sub_01/T012", "sub_02/T011", "sub_03/T004")
+    mcap_compression: str = "zstd"
+    mcap_zstd_level: int = 1
+
+    def __post_init__(self):
+        if not isinstance(self.workers, int) or self.workers < 1:
+            raise ParamsError(f"ingest.workers must be an integer >= 1, got {self.workers!r}")
+        bad = [t for t in self.rerun_trials if not _TRIAL_REF.match(str(t))]
+        if bad:
+            raise ParamsError(f"ingest.rerun_trials: {bad} are not of the form 'sub_01/T025'")
+        if self.mcap_compression not in ("zstd", ""):
+            raise ParamsError(
+                f"ingest.mcap_compression must be 'zstd' or '', got {self.mcap_compression!r}"
+            )
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> IngestParams:
+        return _from_dict(cls, "ingest", values)
+
+
+def load_section(path: str | Path, section: str) -> dict[str, Any]:
+    """Read one section of a params.yaml file ({} when the file or section is absent)."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(data, dict):
+        raise ParamsError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    value = data.get(section) or {}
+    if not isinstance(value, dict):
+        raise ParamsError(f"{path}: section '{section}' must be a mapping")
+    return value

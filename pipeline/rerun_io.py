@@ -1,0 +1,235 @@
+"""All rerun calls of the pipeline: recordings a person opens to inspect trials.
+
+Frames: the data are in Unity's left-handed frame (x right, y up, z away from the
+participant). Rerun shows them in a right-handed, z-up frame made by swapping y and z:
+display (x, y, z) = Unity (x, z, y). `to_display` is the one place that converts; a yaw of
+Unity's rot_y degrees (clockwise seen from above) becomes a rotation of -rot_y about display z.
+
+Timelines: `vr_time` (VR session time as a duration, seconds) and `frame` (sample index).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from pipeline.atomic import atomic_file
+from pipeline.dataset import BODIES
+
+APP_ID = "hlp"
+ARM_JOINTS = ("shoulder", "elbow", "wrist", "hand")
+COLORS = {
+    "table": (150, 120, 90, 255),
+    "boundary": (170, 200, 230, 90),
+    "start": (80, 200, 80, 255),
+    "end": (200, 80, 80, 255),
+    "obstacle": (230, 140, 40, 255),
+    "target": (60, 120, 230, 255),
+    "arm": (240, 240, 240, 255),
+    "hand_path": (250, 220, 60, 255),
+}
+
+
+def to_display(xyz_unity: np.ndarray) -> np.ndarray:
+    """Unity (x, y, z) positions [m], shape (..., 3) -> display (x, z, y)."""
+    xyz = np.asarray(xyz_unity, dtype=np.float64)
+    return xyz[..., [0, 2, 1]]
+
+
+def extent_to_display(width: float, height: float, depth: float) -> tuple[float, float, float]:
+    """Unity extents (width along x, height along y, depth along z) -> display sizes."""
+    return (width, depth, height)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialTracks:
+    """What a trial recording needs.
+
+    Attributes:
+        name: entity-safe trial name, e.g. 'sub_01_T025'.
+        time: VR time [s], shape (n,).
+        bodies: body key -> positions (n, 3) [m, Unity] (NaN where absent) for the arm
+            joints, the target and each obstacle.
+        yaw_deg: body key -> Unity rot_y [deg], shape (n,), for objects.
+        layout: rows of the grid and scene layouts (object, kind, x, y, z, width, height,
+            depth).
+        info: lines of text shown beside the scene.
+    """
+
+    name: str
+    time: np.ndarray
+    bodies: dict[str, np.ndarray]
+    yaw_deg: dict[str, np.ndarray]
+    layout: list[dict]
+    info: str
+
+
+def _recording(path: Path) -> rr.RecordingStream:
+    rec = rr.RecordingStream(APP_ID, recording_id=f"hlp-{path.stem}")
+    return rec
+
+
+def _indexes(time: np.ndarray) -> list[rr.TimeColumn]:
+    return [
+        rr.TimeColumn("vr_time", duration=np.asarray(time, dtype=np.float64)),
+        rr.TimeColumn("frame", sequence=np.arange(len(time))),
+    ]
+
+
+def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
+    root = f"trials/{trial.name}"
+    rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(f"{root}/info", rr.TextDocument(trial.info, media_type="text/markdown"), static=True)
+    obstacles = []
+    for row in trial.layout:
+        kind = row["kind"]
+        if row["object"] in ("TableTop",):
+            height = max(row["height"], 0.005)
+            centre = to_display([row["x"], row["y"] - height / 2, row["z"]])
+            size = extent_to_display(row["width"], height, row["depth"])
+            rec.log(
+                f"{root}/scene/table",
+                rr.Boxes3D(
+                    centers=[centre], sizes=[size], colors=[COLORS["table"]], fill_mode="solid"
+                ),
+                static=True,
+            )
+        elif kind in ("boundary", "start", "end"):
+            name = row["object"]
+            rec.log(
+                f"{root}/scene/{name}",
+                rr.Boxes3D(
+                    centers=[to_display([row["x"], row["y"], row["z"]])],
+                    sizes=[extent_to_display(row["width"], row["height"], row["depth"])],
+                    colors=[COLORS[kind]],
+                    fill_mode="solid" if kind != "boundary" else "majorwireframe",
+                    labels=[name],
+                ),
+                static=True,
+            )
+        elif kind == "obstacle":
+            obstacles.append(row)
+    indexes = _indexes(trial.time)
+    for row in obstacles:
+        key = BODIES[row["object"]]
+        positions = trial.bodies[key]
+        present = ~np.isnan(positions).any(axis=1)
+        n = int(present.sum())
+        size = extent_to_display(row["width"], row["height"], row["depth"])
+        yaw = -np.radians(np.nan_to_num(trial.yaw_deg[key][present]))
+        rec.send_columns(
+            f"{root}/obstacles/{row['object']}",
+            indexes=[
+                rr.TimeColumn("vr_time", duration=trial.time[present]),
+                rr.TimeColumn("frame", sequence=np.flatnonzero(present)),
+            ],
+            columns=rr.Boxes3D.columns(
+                centers=to_display(positions[present]),
+                half_sizes=np.tile(np.asarray(size) / 2, (n, 1)),
+                rotation_axis_angles=[rr.RotationAxisAngle(axis=(0, 0, 1), radians=a) for a in yaw],
+                colors=np.tile(COLORS["obstacle"], (n, 1)),
+                labels=[row["object"].removeprefix("FailOnTouchObstacle")] * n,
+            ),
+        )
+    target = next((r for r in trial.layout if r["kind"] == "target"), None)
+    if target is not None and "target" in trial.bodies:
+        pos = trial.bodies["target"]
+        present = ~np.isnan(pos).any(axis=1)
+        n = int(present.sum())
+        rec.send_columns(
+            f"{root}/target",
+            indexes=[
+                rr.TimeColumn("vr_time", duration=trial.time[present]),
+                rr.TimeColumn("frame", sequence=np.flatnonzero(present)),
+            ],
+            columns=rr.Cylinders3D.columns(
+                centers=to_display(pos[present]),
+                lengths=np.full(n, target["height"]),
+                radii=np.full(n, target["width"] / 2),
+                colors=np.tile(COLORS["target"], (n, 1)),
+            ),
+        )
+    joints = np.stack([to_display(trial.bodies[j]) for j in ARM_JOINTS], axis=1)  # (n, 4, 3)
+    n = len(trial.time)
+    rec.send_columns(
+        f"{root}/arm/joints",
+        indexes=indexes,
+        columns=rr.Points3D.columns(
+            positions=joints.reshape(-1, 3),
+            radii=np.full(n * len(ARM_JOINTS), 0.012),
+            labels=list(ARM_JOINTS) * n,
+        ).partition([len(ARM_JOINTS)] * n),
+    )
+    rec.send_columns(
+        f"{root}/arm/links",
+        indexes=indexes,
+        columns=rr.LineStrips3D.columns(strips=list(joints), colors=np.tile(COLORS["arm"], (n, 1))),
+    )
+    rec.log(
+        f"{root}/hand_path",
+        rr.LineStrips3D(
+            [to_display(trial.bodies["hand"])], colors=[COLORS["hand_path"]], radii=[0.002]
+        ),
+        static=True,
+    )
+
+
+def _blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
+    views = [
+        rrb.Horizontal(
+            rrb.Spatial3DView(
+                origin=f"trials/{t.name}",
+                name=t.name,
+                eye_controls=rrb.EyeControls3D(
+                    position=(0.0, -0.95, 1.45), look_target=(0.0, 0.0, 0.75), eye_up=(0, 0, 1)
+                ),
+            ),
+            rrb.TextDocumentView(origin=f"trials/{t.name}/info", name="info"),
+            column_shares=[4, 1],
+            name=t.name,
+        )
+        for t in trials
+    ]
+    return rrb.Blueprint(rrb.Tabs(*views), collapse_panels=False)
+
+
+def save_trials(path: str | Path, trials: list[TrialTracks]) -> None:
+    """Write one .rrd recording holding every trial, atomically."""
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        rec = _recording(path)
+        rec.save(tmp, default_blueprint=_blueprint(trials))
+        for trial in trials:
+            _log_trial(rec, trial)
+        rec.flush()
+        rec.disconnect()
+
+
+_SUMMARY_LINE = re.compile(
+    r"^(?P<entity>\S+) rows=(?P<rows>\d+) static=(?P<static>True|False) "
+    r"timelines=\[(?P<timelines>[^\]]*)\] cols=\[(?P<cols>[^\]]*)\]$"
+)
+
+
+def summarize(path: str | Path) -> dict[str, dict]:
+    """Read a recording back: entity path -> {rows, static, timelines, columns}."""
+    store = rr.chunk.RrdReader(str(path)).store()
+    out = {}
+    for line in store.summary().splitlines():
+        m = _SUMMARY_LINE.match(line.strip())
+        if not m:
+            continue
+        split = lambda s: [x.strip().strip("'") for x in s.split(",") if x.strip()]  # noqa: E731
+        out[m["entity"].lstrip("/")] = {
+            "rows": int(m["rows"]),
+            "static": m["static"] == "True",
+            "timelines": split(m["timelines"]),
+            "columns": split(m["cols"]),
+        }
+    return out

@@ -1,0 +1,1 @@
+"""Train stage: the decision learners (issue 4; not built yet)."""
