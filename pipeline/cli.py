@@ -16,8 +16,9 @@ def _ingest(args: argparse.Namespace) -> int:
 
     params = IngestParams.from_dict(load_section(args.params, "ingest"))
     if args.workers is not None:
-        params = IngestParams.from_dict({**load_section(args.params, "ingest"),
-                                         "workers": args.workers})
+        params = IngestParams.from_dict(
+            {**load_section(args.params, "ingest"), "workers": args.workers}
+        )
     t0 = time.perf_counter()
     report = run(params, args.source, args.out, rrd_path=args.rrd, quiet=args.quiet)
     elapsed = time.perf_counter() - t0

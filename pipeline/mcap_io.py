@@ -24,6 +24,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import zstandard
 from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
 from mcap.records import (
     Channel,
     Chunk,
@@ -37,7 +38,6 @@ from mcap.records import (
     Statistics,
     SummaryOffset,
 )
-from mcap.opcode import Opcode
 
 MAGIC = b"\x89MCAP0\r\n"
 PROFILE = ""
@@ -69,8 +69,14 @@ _TEMPLATE = (
     "}}",
 )
 _MESSAGE_HEADER = np.dtype(
-    [("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("seq", "<u4"), ("log", "<u8"),
-     ("pub", "<u8")]
+    [
+        ("op", "u1"),
+        ("len", "<u8"),
+        ("channel", "<u2"),
+        ("seq", "<u4"),
+        ("log", "<u8"),
+        ("pub", "<u8"),
+    ]
 )  # packed: 31 bytes, the fixed part of an MCAP Message record
 
 
@@ -149,13 +155,19 @@ def write_mcap(
     """
     schema = Schema(id=1, name=POSE_SCHEMA_NAME, encoding="jsonschema", data=POSE_JSON_SCHEMA)
     channels = [
-        Channel(id=i, schema_id=1, topic=t.topic, message_encoding="json",
-                metadata={"frame": "unity", "units": "m, deg, s"})
+        Channel(
+            id=i,
+            schema_id=1,
+            topic=t.topic,
+            message_encoding="json",
+            metadata={"frame": "unity", "units": "m, deg, s"},
+        )
         for i, t in enumerate(tracks, start=1)
     ]
     records, record_channels, record_times = _message_records(tracks)
-    offsets = np.asarray(records.buffers()[1]).view(np.int32)[records.offset : records.offset
-                                                             + len(records) + 1]
+    offsets = np.asarray(records.buffers()[1]).view(np.int32)[
+        records.offset : records.offset + len(records) + 1
+    ]
     data = records.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]]
     prefix = _record(schema) + b"".join(_record(c) for c in channels)
     chunk_body = prefix + data
@@ -222,8 +234,9 @@ def write_mcap(
                     chunk_count=1,
                     message_start_time=t0,
                     message_end_time=t1,
-                    channel_message_counts={c.id: len(t.payloads) for c, t in
-                                            zip(channels, tracks, strict=True)},
+                    channel_message_counts={
+                        c.id: len(t.payloads) for c, t in zip(channels, tracks, strict=True)
+                    },
                 )
             ),
         ),
@@ -261,4 +274,3 @@ def write_mcap(
     out += MAGIC
     Path(path).write_bytes(bytes(out))
     return len(records)
-

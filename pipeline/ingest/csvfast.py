@@ -127,10 +127,12 @@ class ParsedBatch:
     Attributes:
         table: all rows of the files that parsed, concatenated in file order.
         parts: per input file, `(start, n_rows)` into `table`, or the Fault that rejects it.
+        values: the `numeric_text` columns of `table` as float64 arrays.
     """
 
     table: pa.Table
     parts: list[tuple[int, int] | Fault]
+    values: dict[str, np.ndarray]
 
 
 def parse_many(
@@ -151,27 +153,29 @@ def parse_many(
     """
     numeric = [f.name for f in schema if pa.types.is_floating(f.type)]
 
-    def bad_rows(table: pa.Table) -> np.ndarray:
+    def bad_rows(table: pa.Table) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         bad = _bad_rows(table, numeric, nullable)
+        values = {}
         for name in numeric_text:
             try:
-                values = table.column(name).cast(pa.float64()).to_numpy()
+                values[name] = table.column(name).cast(pa.float64()).to_numpy()
             except pa.ArrowInvalid:
-                return np.ones(table.num_rows, dtype=bool)
-            bad |= ~np.isfinite(values)
-        return bad
+                return np.ones(table.num_rows, dtype=bool), {}
+            bad |= ~np.isfinite(values[name])
+        return bad, values
 
     counts = np.array([f.n_rows for f in files], dtype=np.int64)
     try:
         table = _read(b"".join(f.body for f in files), schema)
         if table.num_rows != counts.sum():
             raise pa.ArrowInvalid("row count mismatch")
-        bad = bad_rows(table)
+        bad, values = bad_rows(table)
     except pa.ArrowInvalid:
         table = None
     if table is not None and not bad.any():
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        return ParsedBatch(table, [(int(a), int(n)) for a, n in zip(starts, counts, strict=True)])
+        parts = [(int(a), int(n)) for a, n in zip(starts, counts, strict=True)]
+        return ParsedBatch(table, parts, values)
 
     # Slow path: one file at a time, then line by line for the faulty ones.
     good: list[pa.Table] = []
@@ -180,7 +184,7 @@ def parse_many(
     for f in files:
         try:
             part = _read(f.body, schema) if f.n_rows else schema.empty_table()
-            ok = part.num_rows == f.n_rows and not bad_rows(part).any()
+            ok = part.num_rows == f.n_rows and not bad_rows(part)[0].any()
         except pa.ArrowInvalid:
             ok = False
         if ok:
@@ -190,4 +194,4 @@ def parse_many(
         else:
             parts.append(diagnose(f, schema, numeric_text, nullable))
     table = pa.concat_tables(good).combine_chunks() if good else schema.empty_table()
-    return ParsedBatch(table, parts)
+    return ParsedBatch(table, parts, bad_rows(table)[1])

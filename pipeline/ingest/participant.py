@@ -17,19 +17,18 @@ import pyarrow.parquet as pq
 
 from pipeline import mcap_io, schemas
 from pipeline.dataset import (
+    ARM_PARTS,
     BODIES,
     INTERACTION_HEADER,
     INTERACTION_TYPES,
     LAYOUT_HEADER,
     MOVEMENT_RE,
     OBJECTS,
-    OBSTACLES,
     POSE_FIELDS,
     SCENE_ITEMS,
     TARGET,
     TRACKER_HEADER,
     TRACKERS,
-    ARM_PARTS,
     object_header,
     trial_dir,
 )
@@ -87,11 +86,17 @@ def ingest_participant(
     level: int,
 ) -> ParticipantResult:
     """Ingest every trial of `participant`; write frames/<p>.parquet and mcap/<p>/TNNN.mcap."""
-    source = DatasetSource(spec)
-    try:
-        return _ingest(source, participant, info, Path(out_dir), compression, level)
-    finally:
-        source.close()
+    return _ingest(_open(spec), participant, info, Path(out_dir), compression, level)
+
+
+_OPEN_SOURCES: dict[SourceSpec, DatasetSource] = {}
+
+
+def _open(spec: SourceSpec) -> DatasetSource:
+    """The source, opened once per process (reading a zip's directory costs ~0.4 s)."""
+    if spec not in _OPEN_SOURCES:
+        _OPEN_SOURCES[spec] = DatasetSource(spec)
+    return _OPEN_SOURCES[spec]
 
 
 def _trial_members(source: DatasetSource, participant: str) -> dict[int, list[str]]:
@@ -106,8 +111,9 @@ def _trial_members(source: DatasetSource, participant: str) -> dict[int, list[st
     return by_trial
 
 
-def _gather(source: DatasetSource, participant: str, trial: int, members: list[str],
-            ignored: list[str]) -> TrialFiles:
+def _gather(
+    source: DatasetSource, participant: str, trial: int, members: list[str], ignored: list[str]
+) -> TrialFiles:
     """Split the trial's files and check names and headers; raise TrialFault on a fault."""
     t = trial_dir(trial)
     base = f"{participant}/{t}"
@@ -135,7 +141,7 @@ def _gather(source: DatasetSource, participant: str, trial: int, members: list[s
     for stem in (*TRACKERS, TARGET):
         if stem not in tracks:
             raise TrialFault("missing_file", f"{base}/movement/{stem}_movement_{t}.csv is missing")
-    for key, member in expected.items():
+    for member in expected.values():
         if member not in present:
             raise TrialFault("missing_file", f"{member} is missing")
     files = {k: split_csv(m, source.read(m)) for k, m in expected.items()}
@@ -154,7 +160,9 @@ def _gather(source: DatasetSource, participant: str, trial: int, members: list[s
 
 def _check_header(f: CsvFile, expected: str) -> None:
     if f.header.strip() != expected:
-        raise TrialFault("bad_csv", f"{f.member} line 1: header {f.header!r}, expected {expected!r}")
+        raise TrialFault(
+            "bad_csv", f"{f.member} line 1: header {f.header!r}, expected {expected!r}"
+        )
 
 
 def _ingest(source, participant, info, out: Path, compression, level) -> ParticipantResult:
@@ -180,8 +188,11 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
                 fault = exc.fault
         if fault is not None:
             _quarantine(row, fault)
-    ignored.extend(m for m in source.members if m.startswith(participant + "/")
-                   and m.count("/") == 1 and m != results_member)
+    ignored.extend(
+        m
+        for m in source.members
+        if m.startswith(participant + "/") and m.count("/") == 1 and m != results_member
+    )
 
     movement_files = [f for tf in pending for f in tf.tracks.values()]
     movement = parse_many(movement_files, POSE_TEXT, numeric_text=POSE_TEXT.names)
@@ -202,12 +213,18 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
         k_move += n_files
         row = rows[tf.trial]
         try:
-            for part in (*parts.values(), layouts.parts[2 * k], layouts.parts[2 * k + 1],
-                         logs.parts[k]):
+            for part in (
+                *parts.values(),
+                layouts.parts[2 * k],
+                layouts.parts[2 * k + 1],
+                logs.parts[k],
+            ):
                 if isinstance(part, Fault):
                     raise TrialFault(part.code, part.message)
             trial_frames, tracks = _assemble_tracks(tf, parts, pose)
-            grid, scene = _layout_rows(tf, layout_tab, layouts.parts[2 * k], layouts.parts[2 * k + 1])
+            grid, scene = _layout_rows(
+                tf, layout_tab, layouts.parts[2 * k], layouts.parts[2 * k + 1]
+            )
             events = _log_rows(tf, log_tab, logs.parts[k])
         except TrialFault as exc:
             _quarantine(row, exc.fault)
@@ -221,8 +238,11 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
             n_samples=n,
             t_first=float(times[0]),
             duration=float(times[-1] - times[0]),
-            n_repeated=int(sum(trial_frames.column(f"{b}_repeated").to_numpy().sum()
-                               for b in TRACKERS.values())),
+            n_repeated=int(
+                sum(
+                    trial_frames.column(f"{b}_repeated").to_numpy().sum() for b in TRACKERS.values()
+                )
+            ),
             n_short_object_files=sum(1 for s, p in parts.items() if s in OBJECTS and p[1] < n),
             n_interactions=len(events),
             n_obstacles=len(obstacles),
@@ -235,9 +255,11 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
             r.update(participant=participant, trial=tf.trial)
         for e in events:
             e.update(participant=participant, trial=tf.trial)
-        frames.append(trial_frames.append_column("participant", pa.array(
-            [participant] * n, pa.string())).append_column("trial", pa.array(
-                np.full(n, tf.trial, np.int16))))
+        frames.append(
+            trial_frames.append_column(
+                "participant", pa.array([participant] * n, pa.string())
+            ).append_column("trial", pa.array(np.full(n, tf.trial, np.int16)))
+        )
         objects.extend((*grid, *scene))
         interactions.extend(events)
         messages += mcap_io.write_mcap(
@@ -253,11 +275,14 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
     return ParticipantResult(
         participant=participant,
         trials=list(rows.values()),
-        objects=schemas.conform(pa.Table.from_pylist(objects, schemas.OBJECTS), schemas.OBJECTS,
-                                "objects"),
+        objects=schemas.conform(
+            pa.Table.from_pylist(objects, schemas.OBJECTS), schemas.OBJECTS, "objects"
+        ),
         interactions=schemas.conform(
-            pa.Table.from_pylist(interactions, schemas.INTERACTIONS), schemas.INTERACTIONS,
-            "interactions"),
+            pa.Table.from_pylist(interactions, schemas.INTERACTIONS),
+            schemas.INTERACTIONS,
+            "interactions",
+        ),
         samples_read=int(movement.table.num_rows),
         messages_written=messages,
         ignored_files=ignored,
@@ -297,13 +322,9 @@ class _PoseArrays:
     """Numeric views of the parsed movement batch: time (n,) and pose (n, 6) float64."""
 
     def __init__(self, batch: ParsedBatch):
-        table = batch.table.combine_chunks()
-        self.text = table
-        values = np.column_stack(
-            [table.column(n).cast(pa.float64()).to_numpy() for n in table.column_names]
-        ) if table.num_rows else np.zeros((0, 7))
-        self.time = values[:, 0]
-        self.pose = values[:, 1:]
+        self.text = batch.table.combine_chunks()
+        self.time = batch.values["time"]
+        self.pose = np.column_stack([batch.values[n] for n in POSE_FIELDS])
 
 
 def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
@@ -344,8 +365,9 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
             block[:m] = pose.pose[start : start + m]
             text = [c.chunk(0) for c in pose.text.slice(start, m).columns]
             tracks.append(
-                mcap_io.Track(f"/{key}", mcap_io.seconds_to_ns(own_time),
-                              mcap_io.pose_payloads(text))
+                mcap_io.Track(
+                    f"/{key}", mcap_io.seconds_to_ns(own_time), mcap_io.pose_payloads(text)
+                )
             )
         for j, field in enumerate(POSE_FIELDS):
             columns[f"{key}_{field}"] = block[:, j]
@@ -354,7 +376,8 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
             repeated[1:] = (block[1:] == block[:-1]).all(axis=1)
             columns[f"{key}_repeated"] = repeated
     arrays = {
-        name: pa.array(v, mask=np.isnan(v)) if v.dtype == np.float64 and name != "time"
+        name: pa.array(v, mask=np.isnan(v))
+        if v.dtype == np.float64 and name != "time"
         else pa.array(v)
         for name, v in columns.items()
     }
@@ -428,8 +451,18 @@ def _log_rows(tf: TrialFiles, table: pa.Table, part) -> list[dict]:
 
 
 def _mcap_metadata(row: dict, grid: list[dict], scene: list[dict], events: list[dict]):
-    keys = ("participant", "trial", "block", "outcome", "shared_trial", "trial_name",
-            "handedness", "n_samples", "t_first", "duration")
+    keys = (
+        "participant",
+        "trial",
+        "block",
+        "outcome",
+        "shared_trial",
+        "trial_name",
+        "handedness",
+        "n_samples",
+        "t_first",
+        "duration",
+    )
     layout_keys = ("object", "x", "y", "z", "width", "height", "depth")
     return {
         "trial": {k: "" if row[k] is None else str(row[k]) for k in keys},
@@ -440,8 +473,19 @@ def _mcap_metadata(row: dict, grid: list[dict], scene: list[dict], events: list[
         },
         "interaction_log": {
             "events": json.dumps(
-                [{k: e[k] for k in ("start_time", "end_time", "dominant_object",
-                                    "non_dominant_object", "interaction_type")} for e in events]
+                [
+                    {
+                        k: e[k]
+                        for k in (
+                            "start_time",
+                            "end_time",
+                            "dominant_object",
+                            "non_dominant_object",
+                            "interaction_type",
+                        )
+                    }
+                    for e in events
+                ]
             )
         },
     }

@@ -102,10 +102,14 @@ def parse_results(raw: bytes, member: str) -> tuple[dict[int, ResultsRow], list[
         try:
             trial = int(row["trial_num"])
         except ValueError:
-            problems.append(f"{member} line {line}: trial_num {row['trial_num']!r} is not an integer")
+            problems.append(
+                f"{member} line {line}: trial_num {row['trial_num']!r} is not an integer"
+            )
             continue
         if trial in rows:
-            problems.append(f"{member} line {line}: trial_num {trial} repeats line {rows[trial].line}")
+            problems.append(
+                f"{member} line {line}: trial_num {trial} repeats line {rows[trial].line}"
+            )
             continue
         values, fault = _row_values(row, f"{member} line {line}")
         rows[trial] = ResultsRow(trial, line, values, fault)

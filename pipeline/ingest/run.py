@@ -54,7 +54,8 @@ def run(
         participants = read_participants(source.read(ROOT_MARKER), ROOT_MARKER)
         folders = sorted({m.split("/", 1)[0] for m in source.members if "/" in m})
         ignored_top = sorted(
-            m for m in source.members
+            m
+            for m in source.members
             if ("/" not in m and m not in (ROOT_MARKER, "README.md"))
             or ("/" in m and not PARTICIPANT_RE.match(m.split("/", 1)[0]))
         )
@@ -72,9 +73,7 @@ def run(
         results = _run_workers(params, spec, todo, participants, sizes, tmp, quiet)
         trials = _trials_table(results)
         pq.write_table(trials, tmp / "trials.parquet")
-        pq.write_table(
-            pa.concat_tables([r.objects for r in results]), tmp / "objects.parquet"
-        )
+        pq.write_table(pa.concat_tables([r.objects for r in results]), tmp / "objects.parquet")
         pq.write_table(
             pa.concat_tables([r.interactions for r in results]), tmp / "interactions.parquet"
         )
@@ -91,8 +90,9 @@ def _run_workers(params, spec, todo, participants, sizes, tmp, quiet) -> list[Pa
         (spec, p, participants.get(p), str(tmp), params.mcap_compression, params.mcap_zstd_level)
         for p in order
     ]
-    bar = tqdm(total=len(args), desc="ingest", unit="participant",
-               disable=not progress_enabled(quiet))
+    bar = tqdm(
+        total=len(args), desc="ingest", unit="participant", disable=not progress_enabled(quiet)
+    )
     results = []
     if params.workers == 1:
         for a in args:
@@ -117,8 +117,18 @@ def _trials_table(results: list[ParticipantResult]) -> pa.Table:
 
 def _report(source: str, trials: pa.Table, results, participants, ignored_top) -> dict:
     df = trials.select(
-        ["participant", "trial", "block", "outcome", "status", "reason_code", "reason",
-         "n_samples", "n_repeated", "n_short_object_files"]
+        [
+            "participant",
+            "trial",
+            "block",
+            "outcome",
+            "status",
+            "reason_code",
+            "reason",
+            "n_samples",
+            "n_repeated",
+            "n_short_object_files",
+        ]
     ).to_pylist()
     by_participant: dict = defaultdict(lambda: defaultdict(Counter))
     by_block: dict = defaultdict(Counter)
@@ -155,9 +165,7 @@ def _report(source: str, trials: pa.Table, results, participants, ignored_top) -
             for code in CODES
             if any(r["reason_code"] == code for r in quarantined)
         },
-        "quarantined": {
-            f"{r['participant']}/T{r['trial']:03d}": r["reason"] for r in quarantined
-        },
+        "quarantined": {f"{r['participant']}/T{r['trial']:03d}": r["reason"] for r in quarantined},
         "samples_read": sum(r.samples_read for r in results),
         "frames_written": samples_kept,
         "repeated_tracker_samples": sum(r["n_repeated"] for r in ok),
@@ -183,8 +191,9 @@ def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[
     objects = pq.read_table(out_dir / "objects.parquet")
     ok = {
         f"{p}/T{t:03d}"
-        for p, t, s in zip(*(trials.column(c).to_pylist() for c in
-                             ("participant", "trial", "status")), strict=True)
+        for p, t, s in zip(
+            *(trials.column(c).to_pylist() for c in ("participant", "trial", "status")), strict=True
+        )
         if s == "ok"
     }
     chosen = [ref for ref in selection if ref in ok]
@@ -203,17 +212,27 @@ def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.Tria
     frames = read_trial_frames(out_dir, participant, trial)
     sel = pc.and_(pc.equal(objects["participant"], participant), pc.equal(objects["trial"], trial))
     layout = objects.filter(sel).to_pylist()
-    row = trials.filter(pc.and_(pc.equal(trials["participant"], participant),
-                                pc.equal(trials["trial"], trial))).to_pylist()[0]
+    row = trials.filter(
+        pc.and_(pc.equal(trials["participant"], participant), pc.equal(trials["trial"], trial))
+    ).to_pylist()[0]
     bodies, yaw = {}, {}
     for key in BODIES.values():
         cols = [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
         bodies[key] = np.column_stack(cols).astype(np.float64)
         yaw[key] = frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
     info = "\n".join(
-        f"- **{k}**: {row[k]}" for k in ("participant", "trial", "block", "outcome",
-                                          "shared_trial", "trial_name", "handedness",
-                                          "n_samples", "duration")
+        f"- **{k}**: {row[k]}"
+        for k in (
+            "participant",
+            "trial",
+            "block",
+            "outcome",
+            "shared_trial",
+            "trial_name",
+            "handedness",
+            "n_samples",
+            "duration",
+        )
     )
     return rerun_io.TrialTracks(
         name=f"{participant}_T{trial:03d}",

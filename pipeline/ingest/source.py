@@ -82,9 +82,7 @@ def open_spec(path: str | os.PathLike) -> SourceSpec:
             names = zf.namelist()
     except (zipfile.BadZipFile, OSError) as exc:
         raise SourceError(f"source '{p}' is not a readable zip archive ({exc})") from None
-    roots = sorted(
-        (n[: -len(ROOT_MARKER)] for n in names if n.endswith(ROOT_MARKER)), key=len
-    )
+    roots = sorted((n[: -len(ROOT_MARKER)] for n in names if n.endswith(ROOT_MARKER)), key=len)
     if not roots or roots[0].count("/") > 1:
         raise SourceError(
             f"zip '{p}' holds no dataset: expected {ROOT_MARKER} at its top or under one folder"

@@ -1,0 +1,15 @@
+# Parameters of every stage. Each section mirrors a frozen dataclass in pipeline/params.py.
+data:
+  # The dataset as distributed (zip or unpacked folder). CI overrides this with the sample.
+  source: ../shared/data/hlp-vr-dataset-T001-T099.zip
+
+ingest:
+  workers: 2
+  # Trials drawn in logs/ingest.rrd (participant/TNNN); missing ones are skipped.
+  rerun_trials:
+    - sub_01/T025
+    - sub_01/T012
+    - sub_02/T011
+    - sub_03/T004
+  mcap_compression: zstd
+  mcap_zstd_level: 1

@@ -1,0 +1,76 @@
+"""Shared fixtures: the real dataset (found through HLP_DATASET) and small copies of it."""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from pipeline.params import IngestParams
+
+REPO = Path(__file__).resolve().parents[1]
+DATASET_DIR = Path(os.environ.get("HLP_DATASET", REPO.parent / "shared" / "data"))
+SAMPLE_ZIP = DATASET_DIR / "hlp-vr-sample.zip"
+FULL_ZIP = DATASET_DIR / "hlp-vr-dataset-T001-T099.zip"
+
+
+def _need(path: Path) -> Path:
+    if not path.exists():
+        pytest.skip(f"dataset file {path} is absent (set HLP_DATASET to the folder holding it)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def sample_zip() -> Path:
+    return _need(SAMPLE_ZIP)
+
+
+@pytest.fixture(scope="session")
+def full_zip() -> Path:
+    return _need(FULL_ZIP)
+
+
+def copy_trials(sample: Path, dest: Path, participant: str, trials: list[int]) -> Path:
+    """Unpack real files of a few trials of one participant into `dest`/dataset.
+
+    trial_results.csv keeps only the rows of the copied trials, as the archives do.
+    """
+    root = dest / "dataset"
+    wanted = [f"dataset/{participant}/T{t:03d}/" for t in trials]
+    with zipfile.ZipFile(sample) as zf:
+        for name in zf.namelist():
+            if name == "dataset/participant_list.csv" or any(name.startswith(w) for w in wanted):
+                zf.extract(name, dest)
+        results = zf.read(f"dataset/{participant}/trial_results.csv").decode().splitlines()
+    header, rows = results[0], results[1:]
+    keep = [r for r in rows if int(r.split(",")[4]) in trials]
+    (root / participant / "trial_results.csv").write_text("\n".join([header, *keep]) + "\n")
+    return root
+
+
+@pytest.fixture()
+def small_tree(sample_zip, tmp_path) -> Path:
+    """sub_01 trials 10, 11, 12 (real files), unpacked."""
+    return copy_trials(sample_zip, tmp_path / "src", "sub_01", [10, 11, 12])
+
+
+@pytest.fixture(scope="session")
+def sample_ingest(sample_zip, tmp_path_factory) -> Path:
+    """The sample archive ingested once (with its rerun recording) for read-back tests."""
+    from pipeline.ingest.run import run
+
+    out = tmp_path_factory.mktemp("ingest") / "ingested"
+    run(IngestParams(workers=2), sample_zip, out, rrd_path=out.parent / "ingest.rrd", quiet=True)
+    return out
+
+
+@pytest.fixture(scope="session")
+def full_ingest(full_zip, tmp_path_factory) -> Path:
+    """The full archive ingested once (about 20 s on 2 cores)."""
+    from pipeline.ingest.run import run
+
+    out = tmp_path_factory.mktemp("full") / "ingested"
+    run(IngestParams(workers=2), full_zip, out, quiet=True)
+    return out
