@@ -79,16 +79,24 @@ def main() -> None:
         t0 = time.perf_counter()
         report = run(IngestParams(workers=2), args.source, Path(tmp) / "out", quiet=True)
         wall = time.perf_counter() - t0
-    print(f"trials {report['trials_found']} ok {report['trials_ok']} "
-          f"frames {report['frames_written']} messages {report['mcap_messages']}")
-    print(f"ingest wall       {wall:6.1f} s   target {TARGET_S:.0f} s   ratio {wall / TARGET_S:.2f}")
-    print(f"peak memory (sum) {rss.peak / 2**30:6.2f} GiB target 4 GiB  "
-          f"ratio {rss.peak / TARGET_BYTES:.2f}")
+    print(
+        f"trials {report['trials_found']} ok {report['trials_ok']} "
+        f"frames {report['frames_written']} messages {report['mcap_messages']}"
+    )
+    print(
+        f"ingest wall       {wall:6.1f} s   target {TARGET_S:.0f} s   ratio {wall / TARGET_S:.2f}"
+    )
+    print(
+        f"peak memory (sum) {rss.peak / 2**30:6.2f} GiB target 4 GiB  "
+        f"ratio {rss.peak / TARGET_BYTES:.2f}"
+    )
     if args.floors:
         unzip, parse = floors(args.source)
         print(f"floor: unzip all  {unzip:6.1f} s   ingest/unzip ratio {wall / unzip:.2f}")
-        print(f"floor: per-file pyarrow parse, 1 core {parse:6.1f} s   "
-              f"ingest/parse ratio {wall / parse:.2f}")
+        print(
+            f"floor: per-file pyarrow parse, 1 core {parse:6.1f} s   "
+            f"ingest/parse ratio {wall / parse:.2f}"
+        )
 
 
 if __name__ == "__main__":
