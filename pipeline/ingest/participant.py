@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pipeline import mcap_io, schemas
@@ -166,106 +167,33 @@ def _check_header(f: CsvFile, expected: str) -> None:
 
 
 def _ingest(source, participant, info, out: Path, compression, level) -> ParticipantResult:
-    by_trial = _trial_members(source, participant)
-    results_member = f"{participant}/trial_results.csv"
-    problems: list[str] = []
-    if results_member in source.members:
-        results, problems = parse_results(source.read(results_member), results_member)
-    else:
-        results = {}
-        problems.append(f"{results_member} is missing")
-    ignored: list[str] = []
-    rows: dict[int, dict] = {}
-    pending: list[TrialFiles] = []
-    for trial in sorted(set(by_trial) | set(results)):
-        row = _base_row(participant, trial, results.get(trial), info)
-        rows[trial] = row
-        fault = _trial_level_fault(participant, trial, results, by_trial, info, results_member)
-        if fault is None:
-            try:
-                pending.append(_gather(source, participant, trial, by_trial[trial], ignored))
-            except TrialFault as exc:
-                fault = exc.fault
-        if fault is not None:
-            _quarantine(row, fault)
-    ignored.extend(
-        m
-        for m in source.members
-        if m.startswith(participant + "/") and m.count("/") == 1 and m != results_member
-    )
-
-    movement_files = [f for tf in pending for f in tf.tracks.values()]
-    movement = parse_many(movement_files, POSE_TEXT, numeric_text=POSE_TEXT.names)
-    layouts = parse_many([f for tf in pending for f in (tf.grid, tf.scene)], LAYOUT)
-    logs = parse_many([tf.log for tf in pending], LOG, nullable=frozenset({"end_time"}))
-
-    pose = _PoseArrays(movement)
-    layout_tab = layouts.table
-    log_tab = logs.table
-    frames, objects, interactions = [], [], []
-    messages = 0
-    k_move = 0
+    rows, pending, ignored, problems = _discover(source, participant, info)
+    batches = _Batches(pending)
     (out / "mcap" / participant).mkdir(parents=True, exist_ok=True)
     (out / "frames").mkdir(parents=True, exist_ok=True)
+    frames, objects, interactions = [], [], []
+    messages = 0
     for k, tf in enumerate(pending):
-        n_files = len(tf.tracks)
-        parts = dict(zip(tf.tracks, movement.parts[k_move : k_move + n_files], strict=True))
-        k_move += n_files
         row = rows[tf.trial]
         try:
-            for part in (
-                *parts.values(),
-                layouts.parts[2 * k],
-                layouts.parts[2 * k + 1],
-                logs.parts[k],
-            ):
-                if isinstance(part, Fault):
-                    raise TrialFault(part.code, part.message)
-            trial_frames, tracks = _assemble_tracks(tf, parts, pose)
-            grid, scene = _layout_rows(
-                tf, layout_tab, layouts.parts[2 * k], layouts.parts[2 * k + 1]
-            )
-            events = _log_rows(tf, log_tab, logs.parts[k])
+            trial = _assemble(tf, *batches.parts(k), batches)
         except TrialFault as exc:
             _quarantine(row, exc.fault)
             continue
-        n = trial_frames.num_rows
-        times = pose.time[parts["HandTracker"][0] : parts["HandTracker"][0] + n]
-        obstacles = [r for r in grid if r["kind"] == "obstacle"]
-        target = next(r for r in grid if r["kind"] == "target")
-        start = next((r for r in scene if r["object"] == "StartPoint"), None)
-        row.update(
-            n_samples=n,
-            t_first=float(times[0]),
-            duration=float(times[-1] - times[0]),
-            n_repeated=int(
-                sum(
-                    trial_frames.column(f"{b}_repeated").to_numpy().sum() for b in TRACKERS.values()
-                )
-            ),
-            n_short_object_files=sum(1 for s, p in parts.items() if s in OBJECTS and p[1] < n),
-            n_interactions=len(events),
-            n_obstacles=len(obstacles),
-            target_x=target["x"],
-            target_z=target["z"],
-            start_x=start["x"] if start else None,
-            start_z=start["z"] if start else None,
-        )
-        for r in (*grid, *scene):
-            r.update(participant=participant, trial=tf.trial)
-        for e in events:
-            e.update(participant=participant, trial=tf.trial)
+        row.update(trial.summary)
+        keys = {"participant": participant, "trial": tf.trial}
+        n = trial.frames.num_rows
         frames.append(
-            trial_frames.append_column(
+            trial.frames.append_column(
                 "participant", pa.array([participant] * n, pa.string())
             ).append_column("trial", pa.array(np.full(n, tf.trial, np.int16)))
         )
-        objects.extend((*grid, *scene))
-        interactions.extend(events)
+        objects.extend({**r, **keys} for r in (*trial.grid, *trial.scene))
+        interactions.extend({**e, **keys} for e in trial.events)
         messages += mcap_io.write_mcap(
             out / "mcap" / participant / f"{trial_dir(tf.trial)}.mcap",
-            tracks,
-            _mcap_metadata(row, grid, scene, events),
+            trial.tracks,
+            _mcap_metadata(row, trial.grid, trial.scene, trial.events),
             compression,
             level,
         )
@@ -275,19 +203,115 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
     return ParticipantResult(
         participant=participant,
         trials=list(rows.values()),
-        objects=schemas.conform(
-            pa.Table.from_pylist(objects, schemas.OBJECTS), schemas.OBJECTS, "objects"
-        ),
-        interactions=schemas.conform(
-            pa.Table.from_pylist(interactions, schemas.INTERACTIONS),
-            schemas.INTERACTIONS,
-            "interactions",
-        ),
-        samples_read=int(movement.table.num_rows),
+        objects=_table(objects, schemas.OBJECTS, "objects"),
+        interactions=_table(interactions, schemas.INTERACTIONS, "interactions"),
+        samples_read=int(batches.movement.table.num_rows),
         messages_written=messages,
         ignored_files=ignored,
         problems=problems,
     )
+
+
+def _table(rows: list[dict], schema: pa.Schema, name: str) -> pa.Table:
+    return schemas.conform(pa.Table.from_pylist(rows, schema), schema, name)
+
+
+def _discover(source, participant, info):
+    """Trial rows (every trial found, with trial-level faults), and the files of the rest."""
+    by_trial = _trial_members(source, participant)
+    results_member = f"{participant}/trial_results.csv"
+    problems: list[str] = []
+    if results_member in source.members:
+        results, problems = parse_results(source.read(results_member), results_member)
+    else:
+        results = {}
+        problems.append(f"{results_member} is missing")
+    ignored = [
+        m
+        for m in source.members
+        if m.startswith(participant + "/") and m.count("/") == 1 and m != results_member
+    ]
+    rows: dict[int, dict] = {}
+    pending: list[TrialFiles] = []
+    for trial in sorted(set(by_trial) | set(results)):
+        rows[trial] = row = _base_row(participant, trial, results.get(trial), info)
+        fault = _trial_level_fault(participant, trial, results, by_trial, info, results_member)
+        if fault is None:
+            try:
+                pending.append(_gather(source, participant, trial, by_trial[trial], ignored))
+            except TrialFault as exc:
+                fault = exc.fault
+        if fault is not None:
+            _quarantine(row, fault)
+    return rows, pending, ignored, problems
+
+
+class _Batches:
+    """The participant's files parsed in three batches: movement, layouts, interaction logs."""
+
+    def __init__(self, pending: list[TrialFiles]):
+        self.movement = parse_many(
+            [f for tf in pending for f in tf.tracks.values()], POSE_TEXT, POSE_TEXT.names
+        )
+        self.layouts = parse_many([f for tf in pending for f in (tf.grid, tf.scene)], LAYOUT)
+        self.logs = parse_many([tf.log for tf in pending], LOG, nullable=frozenset({"end_time"}))
+        self.pose = _PoseArrays(self.movement)
+        self._pending = pending
+        self._first_track = np.concatenate([[0], np.cumsum([len(tf.tracks) for tf in pending])])
+
+    def parts(self, k: int):
+        """(movement parts by stem, grid part, scene part, log part) of pending trial k."""
+        tf = self._pending[k]
+        a, b = self._first_track[k], self._first_track[k + 1]
+        movement = dict(zip(tf.tracks, self.movement.parts[a:b], strict=True))
+        return (
+            movement,
+            self.layouts.parts[2 * k],
+            self.layouts.parts[2 * k + 1],
+            self.logs.parts[k],
+        )
+
+
+@dataclasses.dataclass
+class AssembledTrial:
+    """One ok trial: frames (wide), MCAP tracks, layout rows, log rows, trial-row fields."""
+
+    frames: pa.Table
+    tracks: list[mcap_io.Track]
+    grid: list[dict]
+    scene: list[dict]
+    events: list[dict]
+    summary: dict
+
+
+def _assemble(tf: TrialFiles, movement, grid_part, scene_part, log_part, batches: _Batches):
+    """Check and assemble one trial; raise TrialFault on the first fault found."""
+    for part in (*movement.values(), grid_part, scene_part, log_part):
+        if isinstance(part, Fault):
+            raise TrialFault(part.code, part.message)
+    frames, tracks = _assemble_tracks(tf, movement, batches.pose)
+    grid, scene = _layout_rows(
+        tf, _rows(batches.layouts.table, grid_part), _rows(batches.layouts.table, scene_part)
+    )
+    events = _log_rows(tf, _rows(batches.logs.table, log_part))
+    n = frames.num_rows
+    time = frames.column("time").to_numpy()
+    target = next(r for r in grid if r["kind"] == "target")
+    start = next((r for r in scene if r["object"] == "StartPoint"), None)
+    summary = dict(
+        n_samples=n,
+        t_first=float(time[0]),
+        duration=float(time[-1] - time[0]),
+        n_repeated=sum(int(pc.sum(frames[f"{b}_repeated"]).as_py()) for b in TRACKERS.values()),
+        n_short_object_files=sum(1 for s, p in movement.items() if s in OBJECTS and p[1] < n),
+        n_interactions=len(events),
+        n_obstacles=sum(1 for r in grid if r["kind"] == "obstacle"),
+        target_x=target["x"],
+        target_z=target["z"],
+        start_x=start["x"] if start else None,
+        start_z=start["z"] if start else None,
+    )
+    return AssembledTrial(frames, tracks, grid, scene, events, summary)
 
 
 def _base_row(participant: str, trial: int, res: ResultsRow | None, info: Participant | None):
@@ -384,9 +408,8 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
     return pa.table(arrays), tracks
 
 
-def _layout_rows(tf: TrialFiles, table: pa.Table, grid_part, scene_part):
-    grid = _rows(table, grid_part)
-    scene = _rows(table, scene_part)
+def _layout_rows(tf: TrialFiles, grid: list[dict], scene: list[dict]):
+    """Check the layout rows and tag them with layout, row_index and kind."""
     names = [r["object"] for r in grid]
     for i, r in enumerate(grid):
         if r["object"] not in OBJECTS:
@@ -428,8 +451,8 @@ def _rows(table: pa.Table, part) -> list[dict]:
     return table.slice(start, n).to_pylist()
 
 
-def _log_rows(tf: TrialFiles, table: pa.Table, part) -> list[dict]:
-    events = _rows(table, part)
+def _log_rows(tf: TrialFiles, events: list[dict]) -> list[dict]:
+    """Check the interaction log rows and number them."""
     for i, e in enumerate(events):
         where = f"{tf.log.member} line {i + 2}"
         if e["interaction_type"] not in INTERACTION_TYPES:
