@@ -5,7 +5,8 @@ participant). Rerun shows them in a right-handed, z-up frame made by swapping y 
 display (x, y, z) = Unity (x, z, y). `to_display` is the one place that converts; a yaw of
 Unity's rot_y degrees (clockwise seen from above) becomes a rotation of -rot_y about display z.
 
-Timelines: `vr_time` (VR session time as a duration, seconds) and `frame` (sample index).
+Timelines: `trial_time` (seconds since the trial's first sample; the default), `vr_time`
+(VR session time, seconds) and `frame` (sample index).
 """
 
 from __future__ import annotations
@@ -75,10 +76,17 @@ def _recording(path: Path) -> rr.RecordingStream:
     return rec
 
 
-def _indexes(time: np.ndarray) -> list[rr.TimeColumn]:
+def _indexes(time: np.ndarray, present: np.ndarray | None = None) -> list[rr.TimeColumn]:
+    """The three timelines of a track, restricted to the samples where `present`."""
+    time = np.asarray(time, dtype=np.float64)
+    t0 = time[0] if len(time) else 0.0
+    frame = np.arange(len(time))
+    if present is not None:
+        time, frame = time[present], frame[present]
     return [
-        rr.TimeColumn("vr_time", duration=np.asarray(time, dtype=np.float64)),
-        rr.TimeColumn("frame", sequence=np.arange(len(time))),
+        rr.TimeColumn("trial_time", duration=time - t0),
+        rr.TimeColumn("vr_time", duration=time),
+        rr.TimeColumn("frame", sequence=frame),
     ]
 
 
@@ -125,10 +133,7 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
         yaw = -np.radians(np.nan_to_num(trial.yaw_deg[key][present]))
         rec.send_columns(
             f"{root}/obstacles/{row['object']}",
-            indexes=[
-                rr.TimeColumn("vr_time", duration=trial.time[present]),
-                rr.TimeColumn("frame", sequence=np.flatnonzero(present)),
-            ],
+            indexes=_indexes(trial.time, present),
             columns=rr.Boxes3D.columns(
                 centers=to_display(positions[present]),
                 half_sizes=np.tile(np.asarray(size) / 2, (n, 1)),
@@ -144,10 +149,7 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
         n = int(present.sum())
         rec.send_columns(
             f"{root}/target",
-            indexes=[
-                rr.TimeColumn("vr_time", duration=trial.time[present]),
-                rr.TimeColumn("frame", sequence=np.flatnonzero(present)),
-            ],
+            indexes=_indexes(trial.time, present),
             columns=rr.Cylinders3D.columns(
                 centers=to_display(pos[present]),
                 lengths=np.full(n, target["height"]),
@@ -196,7 +198,9 @@ def _blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
         )
         for t in trials
     ]
-    return rrb.Blueprint(rrb.Tabs(*views), collapse_panels=False)
+    return rrb.Blueprint(
+        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
+    )
 
 
 def save_trials(path: str | Path, trials: list[TrialTracks]) -> None:

@@ -220,20 +220,19 @@ def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.Tria
         cols = [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
         bodies[key] = np.column_stack(cols).astype(np.float64)
         yaw[key] = frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
-    info = "\n".join(
-        f"- **{k}**: {row[k]}"
-        for k in (
-            "participant",
-            "trial",
-            "block",
-            "outcome",
-            "shared_trial",
-            "trial_name",
-            "handedness",
-            "n_samples",
-            "duration",
-        )
+    shown = {**row, "duration": f"{row['duration']:.2f} s"}
+    keys = (
+        "participant",
+        "trial",
+        "block",
+        "outcome",
+        "shared_trial",
+        "trial_name",
+        "handedness",
+        "n_samples",
+        "duration",
     )
+    info = "\n".join(f"- **{k}**: {'-' if shown[k] is None else shown[k]}" for k in keys)
     return rerun_io.TrialTracks(
         name=f"{participant}_T{trial:03d}",
         time=frames.column("time").to_numpy(),
