@@ -8,6 +8,8 @@ stages:
       - pipeline/schemas.py
       - pipeline/mcap_io.py
       - pipeline/rerun_io.py
+      - pipeline/params.py
+      - pipeline/atomic.py
     params:
       - data.source
       - ingest
