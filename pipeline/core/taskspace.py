@@ -1,0 +1,223 @@
+"""The qualitative task-space model (hlp-reference.md §1.3, §4, §6): rows, gaps, walls and
+the features of each decision learner, pure numpy.
+
+Coordinates: planar (x, y) = Unity (x, z) in metres; angles in radians.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pipeline.core import geometry as g
+
+TABLE_C = np.array([0.0, -0.05, 0.74, 0.60])  # hard-coded table, C format
+TABLE_WIDTH = 0.74
+DIAG_T = float(np.hypot(0.74, 0.60))  # 0.9526279, the table diagonal
+OBJECT_DEPTH = 0.05
+HAND_WIDTH = 0.05
+TARGET_SIZE = 0.05  # hard-coded target width and depth
+# Virtual walls, BL format: the table extended outward by OBJECT_DEPTH (§1.3).
+WALLS_BL = {
+    "top": np.array([-0.42, 0.25, 0.84, 0.05]),
+    "left": np.array([-0.42, -0.35, 0.05, 0.60]),
+    "right": np.array([0.37, -0.35, 0.05, 0.60]),
+    "bottom": np.array([-0.42, -0.40, 0.84, 0.05]),
+}
+TABLE_LEFT = float(TABLE_C[0] - TABLE_C[2] / 2)  # -0.37
+TABLE_RIGHT = float(TABLE_C[0] + TABLE_C[2] / 2)  # +0.37
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A two-row scene (§4), planar coordinates.
+
+    Attributes:
+        obstacles_c: (6, 4) C rectangles in file order; rows 1 / 2 are indices 0-2 / 3-5.
+        names: the obstacles' names, file order.
+        target_c: (4,) C rectangle of the target (size fixed at 0.05 x 0.05).
+        start: (2,) start position.
+        row_y: (2,) row depths, near row first.
+        gaps_bl: (8, 4) gap rectangles, gaps 1-4 in row 1 left to right, 5-8 in row 2.
+    """
+
+    obstacles_c: np.ndarray
+    names: tuple[str, ...]
+    target_c: np.ndarray
+    start: np.ndarray
+    row_y: np.ndarray
+    gaps_bl: np.ndarray
+
+    @property
+    def obstacles_bl(self) -> np.ndarray:
+        return g.c_to_bl(self.obstacles_c)
+
+    @property
+    def target_bl(self) -> np.ndarray:
+        return g.c_to_bl(self.target_c)
+
+    @property
+    def gap_centres(self) -> np.ndarray:
+        return g.bl_centre(self.gaps_bl)
+
+
+class SceneError(ValueError):
+    """The layout is not a two-row scene of three obstacles per row."""
+
+
+def row_depths(obstacles_c: np.ndarray) -> np.ndarray:
+    """Sorted unique y of the obstacle centres (§4.1)."""
+    return np.unique(np.asarray(obstacles_c)[:, 1])
+
+
+def find_gaps(obstacles_c: np.ndarray, row_y: float) -> np.ndarray:
+    """Gap rectangles (BL) of one row (§4.2): between the table edges and obstacle edges."""
+    rects = np.asarray(obstacles_c)
+    in_row = rects[rects[:, 1] == row_y]
+    edges = np.sort(
+        np.concatenate([in_row[:, 0] - in_row[:, 2] / 2, in_row[:, 0] + in_row[:, 2] / 2])
+    )
+    # [table_left, e1], [e2, e3], ..., [e_last, table_right] for sorted edges e1 <= e2 ...
+    starts = np.concatenate([[TABLE_LEFT], edges[1::2]])
+    ends = np.concatenate([edges[0::2], [TABLE_RIGHT]])
+    gaps = np.zeros((len(starts), 4))
+    gaps[:, 0] = starts
+    gaps[:, 1] = row_y - OBJECT_DEPTH / 2
+    gaps[:, 2] = ends - starts
+    gaps[:, 3] = OBJECT_DEPTH
+    return gaps
+
+
+def make_scene(obstacles_c, names, target_xy, start) -> Scene:
+    """Build the two-row scene; raise SceneError if it is not 2 rows x 3 obstacles."""
+    obstacles_c = np.asarray(obstacles_c, dtype=np.float64).reshape(-1, 4)
+    rows = row_depths(obstacles_c)
+    if len(obstacles_c) != 6 or len(rows) != 2:
+        raise SceneError(
+            f"expected 6 obstacles in 2 rows, found {len(obstacles_c)} in {len(rows)} rows"
+        )
+    for k, y in enumerate(rows):
+        idx = np.flatnonzero(obstacles_c[:, 1] == y)
+        if not np.array_equal(idx, np.arange(3 * k, 3 * k + 3)):
+            raise SceneError(f"row {k + 1} (y={y}) does not hold obstacles {3 * k + 1}-{3 * k + 3}")
+    gaps = np.vstack([find_gaps(obstacles_c, y) for y in rows])
+    if len(gaps) != 8 or (gaps[:, 2] <= 0).any():
+        raise SceneError("obstacles overlap: the rows do not give 4 gaps of positive width each")
+    target_c = np.array([target_xy[0], target_xy[1], TARGET_SIZE, TARGET_SIZE])
+    return Scene(obstacles_c, tuple(names), target_c, np.asarray(start, float), rows, gaps)
+
+
+def walls_bl(names=("top", "left", "right", "bottom")) -> np.ndarray:
+    return np.vstack([WALLS_BL[n] for n in names])
+
+
+# ---- features (§6) ------------------------------------------------------------------------
+
+
+def _polar_features(centres: np.ndarray, start: np.ndarray, target: np.ndarray):
+    d_s = np.linalg.norm(centres - start, axis=1) / DIAG_T
+    d_t = np.linalg.norm(centres - target, axis=1) / DIAG_T
+    th_s = np.arctan2(centres[:, 1] - start[1], centres[:, 0] - start[0])
+    th_t = np.arctan2(centres[:, 1] - target[1], centres[:, 0] - target[0])
+    return d_s, d_t, th_s, th_t
+
+
+GAP_FEATURES = ("d_start", "d_target", "size", "theta_start", "theta_target")
+OBJECT_FEATURES = (*GAP_FEATURES, "free_mean", "target_overlap")
+
+
+def gap_features(scene: Scene, hand: np.ndarray | None = None) -> np.ndarray:
+    """Cg features of the 8 gaps (§6.1), shape (8, 5); `hand` defaults to the start."""
+    hand = scene.start if hand is None else hand
+    c = scene.gap_centres
+    d_s, d_t, th_s, th_t = _polar_features(c, hand, scene.target_c[:2])
+    size = np.sqrt(scene.gaps_bl[:, 2] ** 2 + OBJECT_DEPTH**2) / DIAG_T
+    return np.column_stack([d_s, d_t, size, th_s, th_t])
+
+
+def object_features(scene: Scene, hand: np.ndarray | None = None) -> np.ndarray:
+    """Co features of the 6 obstacles (§6.2), shape (6, 7), reference column order."""
+    hand = scene.start if hand is None else hand
+    c = scene.obstacles_c[:, :2]
+    d_s, d_t, th_s, th_t = _polar_features(c, hand, scene.target_c[:2])
+    size = np.hypot(scene.obstacles_c[:, 2], scene.obstacles_c[:, 3]) / DIAG_T
+    occ = np.vstack([scene.obstacles_bl, walls_bl()])
+    free = np.array([g.free_fractions(r, occ).mean() for r in scene.obstacles_bl])
+    bl, t = scene.obstacles_bl, scene.target_bl
+    overlap = g.ovl(bl[:, 0], bl[:, 0] + bl[:, 2], t[0], t[0] + t[2]) / DIAG_T
+    return np.column_stack([d_s, d_t, size, th_s, th_t, free, overlap])
+
+
+def direction_free(scene: Scene, index: int, test_time: bool = False) -> np.ndarray:
+    """Cd free-space features of obstacle `index` (§6.3; at test time §8 step 3, Q11)."""
+    if test_time:
+        occ = np.vstack([scene.target_bl, scene.obstacles_bl, walls_bl(("top", "left", "right"))])
+    else:
+        occ = np.vstack([scene.obstacles_bl, walls_bl()])
+    return g.free_fractions(scene.obstacles_bl[index], occ)
+
+
+def row_elements(scene: Scene, row: int) -> np.ndarray:
+    """Elements of a row for the path classifier (§6.4): 4 gaps then 3 obstacles, C format."""
+    gaps = scene.gaps_bl[4 * row : 4 * row + 4]
+    gaps_c = np.column_stack([g.bl_centre(gaps), gaps[:, 2], gaps[:, 3]])
+    return np.vstack([gaps_c, scene.obstacles_c[3 * row : 3 * row + 3]])
+
+
+PATH_FEATURES = ("dist", "orient", "collision", "overlap")
+
+
+def path_occluders(scene: Scene, walls_as_bl: bool) -> np.ndarray:
+    """Occluders of path and arm collision, C format: 6 obstacles + top, left, right walls.
+
+    The reference passes the walls' BL values where C is expected (Q24); `walls_as_bl`
+    converts them properly.
+    """
+    walls = walls_bl(("top", "left", "right"))
+    walls_c = np.column_stack([g.bl_centre(walls), walls[:, 2:]]) if walls_as_bl else walls
+    return np.vstack([scene.obstacles_c, walls_c])
+
+
+def path_features(
+    scene: Scene,
+    first: np.ndarray,
+    second: np.ndarray,
+    first_is_object: np.ndarray,
+    second_is_object: np.ndarray,
+    normaliser: float,
+    walls_as_bl: bool = False,
+    perpendicular: bool = False,
+    exact_removal: bool = False,
+) -> np.ndarray:
+    """Cc features of every (first, second) element pair (§6.4), shape (n1, n2, 4).
+
+    Args:
+        first, second: C rectangles of row-1 and row-2 candidates.
+        first_is_object, second_is_object: which of them are obstacles (they are removed
+            from the occluders of their own segments).
+        normaliser: of dist and overlap: 0.74 in training, DIAG_T at test time (Q40).
+    """
+    occ = path_occluders(scene, walls_as_bl)
+    s, t = scene.start, scene.target_c[:2]
+    slope_st = (t[0] - s[0]) / (t[1] - s[1])
+    out = np.zeros((len(first), len(second), 4))
+    for i, e1 in enumerate(first):
+        occ_i = g.remove_rect(occ, e1, exact_removal) if first_is_object[i] else occ
+        for j, e2 in enumerate(second):
+            dx, dy = e2[0] - e1[0], e2[1] - e1[1]
+            rects = g.remove_rect(occ_i, e2, exact_removal) if second_is_object[j] else occ_i
+            coll = g.lso(
+                e1[:2],
+                e2[:2],
+                HAND_WIDTH / 2,
+                HAND_WIDTH / 2,
+                rects,
+                np.arctan2(dy, dx),
+                flip=False,
+                perpendicular=perpendicular,
+            )
+            lo, hi = min(e1[0], e2[0]), max(e1[0], e2[0])
+            overlap = g.ovl(lo, hi, t[0] - TARGET_SIZE, t[0] + TARGET_SIZE)
+            out[i, j] = (abs(dx) / normaliser, dx / dy - slope_st, coll, overlap / normaliser)
+    return out
