@@ -8,7 +8,7 @@ import sys
 import time
 
 from pipeline.errors import HlpError
-from pipeline.params import IngestParams, load_section
+from pipeline.params import IngestParams, SegmentParams, load_section
 
 
 def _ingest(args: argparse.Namespace) -> int:
@@ -33,6 +33,25 @@ def _ingest(args: argparse.Namespace) -> int:
     return 0
 
 
+def _segment(args: argparse.Namespace) -> int:
+    from pipeline.segment.run import run
+
+    values = load_section(args.params, "segment")
+    if args.workers is not None:
+        values = {**values, "workers": args.workers}
+    params = SegmentParams.from_dict(values)
+    t0 = time.perf_counter()
+    report = run(params, args.inp, args.out, quiet=args.quiet)
+    for mode, r in report["modes"].items():
+        print(
+            f"segment [{mode}]: {report['demos']} demos, {r['segmented']} segmented, "
+            f"{r['rejected']} rejected {json.dumps(r['rejected_by_reason'])}",
+            file=sys.stderr,
+        )
+    print(f"segment: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hlp", description="Human-like planning pipeline (Hasan et al., ICRA 2020)."
@@ -47,6 +66,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="override ingest.workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_ingest)
+
+    p = sub.add_parser("segment", help="demonstrations -> keypoints and learner examples")
+    p.add_argument("--in", dest="inp", required=True, help="ingest output folder")
+    p.add_argument("--out", required=True, help="output folder (replaced atomically)")
+    p.add_argument("--params", default="params.yaml", help="params file (section 'segment')")
+    p.add_argument("--workers", type=int, default=None, help="override segment.workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_segment)
     return parser
 
 

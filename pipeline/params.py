@@ -65,6 +65,38 @@ class IngestParams:
         return _from_dict(cls, "ingest", values)
 
 
+@dataclasses.dataclass(frozen=True)
+class SegmentParams:
+    """Section `segment` of params.yaml.
+
+    Attributes:
+        modes: which modes to produce ('reference': the authors' code, quirks included;
+            'corrected': plain bugs fixed; see docs/decisions.md).
+        workers: worker processes (participants in parallel).
+        rerun_demos: demos ('sub_01/T025') drawn in logs/segment.rrd.
+    """
+
+    modes: tuple[str, ...] = ("reference", "corrected")
+    workers: int = 2
+    rerun_demos: tuple[str, ...] = ("sub_01/T025", "sub_01/T012", "sub_01/T011", "sub_02/T020")
+
+    def __post_init__(self):
+        from pipeline.core.modes import MODES
+
+        bad = [m for m in self.modes if m not in MODES]
+        if bad or not self.modes:
+            raise ParamsError(f"segment.modes: {bad or 'empty'}; valid: {sorted(MODES)}")
+        if not isinstance(self.workers, int) or self.workers < 1:
+            raise ParamsError(f"segment.workers must be an integer >= 1, got {self.workers!r}")
+        bad = [t for t in self.rerun_demos if not _TRIAL_REF.match(str(t))]
+        if bad:
+            raise ParamsError(f"segment.rerun_demos: {bad} are not of the form 'sub_01/T025'")
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> SegmentParams:
+        return _from_dict(cls, "segment", values)
+
+
 def load_section(path: str | Path, section: str) -> dict[str, Any]:
     """Read one section of a params.yaml file ({} when the file or section is absent)."""
     path = Path(path)

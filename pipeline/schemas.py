@@ -140,3 +140,168 @@ def conform(table: pa.Table, schema: pa.Schema, name: str) -> pa.Table:
     """Validate, then return the table with the schema's column order and field metadata."""
     validate(table, schema, name)
     return table.select(schema.names).cast(schema)
+
+
+# ---- segment stage --------------------------------------------------------------------------
+
+_RAD, _M, _NORM = "rad", "m", "1 (divided by the table diagonal or width)"
+
+
+def _float_fields(spec: list[tuple[str, str, str]]) -> list[pa.Field]:
+    return [_f(name, pa.float64(), unit=unit, doc=doc) for name, unit, doc in spec]
+
+
+DEMOS = pa.schema(
+    [
+        *_key_fields(),
+        _f("status", pa.string(), doc="segmented | rejected", nullable=False),
+        _f("reason_code", pa.string(), doc="why rejected; null when segmented"),
+        _f("reason", pa.string()),
+        _f("handedness", pa.string()),
+        _f("mirrored", pa.bool_(), doc="x negated (left-hander, corrected mode)"),
+        _f("n_samples", pa.int32()),
+        _f("goal", pa.int32(), doc="sample closest to the target (end of the go trajectory)"),
+        _f("interaction", pa.string(), doc="per-row flags, e.g. '[1 0]' (1: moved an object)"),
+        _f("gap_flags_go", pa.list_(pa.int8()), doc="8 raw go-trajectory gap flags"),
+        _f("row1_kind", pa.string(), doc="gap | object"),
+        _f("row1_gap", pa.int8(), doc="gap id 1-4 when row 1 went through a gap"),
+        _f("row1_object", pa.string(), doc="obstacle moved in row 1"),
+        _f("row1_direction", pa.string(), doc="block the row-1 obstacle was moved to (Cd label)"),
+        _f("row2_kind", pa.string()),
+        _f("row2_gap", pa.int8(), doc="gap id 5-8 when row 2 went through a gap"),
+        _f("row2_object", pa.string()),
+        _f("row2_direction", pa.string()),
+        _f("moved_objects", pa.list_(pa.string()), doc="first picked/pushed per row, log order"),
+        _f("path_i", pa.int8(), doc="Cc label cell: row-1 element 1-7 (1-4 gaps, 5-7 objects)"),
+        _f("path_j", pa.int8(), doc="Cc label cell: row-2 element 1-7"),
+        _f("n_keypoints", pa.int8()),
+        _f("l_se", pa.float64(), unit=_M, doc="mean shoulder-elbow length"),
+        _f("l_eh", pa.float64(), unit=_M, doc="mean elbow-hand length"),
+        _f("row1_object_arm", pa.string(), doc="first obstacle moved by the arm (dominant_object)"),
+        _f("row2_object_arm", pa.string()),
+        _f("row1_object_geometry", pa.string(), doc="row-1 obstacle displaced most by the goal"),
+        _f("row2_object_geometry", pa.string()),
+    ]
+)
+
+KEYPOINTS = pa.schema(
+    [
+        *_key_fields(),
+        _f("k", pa.int8(), doc="keypoint index; 0 is the start"),
+        _f("kind", pa.string(), doc="start | gap | approach | end_of_move | target"),
+        _f("row", pa.int8(), doc="0 start, 1 or 2 a row, 3 the target"),
+        _f("element", pa.string(), doc="'gap 4', an obstacle name, 'Target' or ''"),
+        _f("sample", pa.int32(), doc="0-based sample index"),
+        _f("time", pa.float64(), unit="s", doc="VR session time"),
+        *_float_fields(
+            [
+                ("hand_x", _M, ""),
+                ("hand_z", _M, ""),
+                ("theta_sh", _RAD, "shoulder angle"),
+                ("theta_el", _RAD, "elbow angle"),
+            ]
+        ),
+        _f("direction", pa.string(), doc="approach direction (dir8); '--' for the start"),
+        *_float_fields(
+            [("disp_x", "1", "displacement since the previous keypoint / L"), ("disp_z", "1", "")]
+        ),
+    ]
+)
+
+EXAMPLES_GAP = pa.schema(
+    [
+        *_key_fields(),
+        _f("gap", pa.int8(), doc="gap id 1-8"),
+        *_float_fields(
+            [
+                ("d_start", _NORM, "gap centre to start"),
+                ("d_target", _NORM, "gap centre to target"),
+                ("size", _NORM, "gap diagonal"),
+                ("theta_start", _RAD, "atan2 start -> gap"),
+                ("theta_target", _RAD, "atan2 target -> gap"),
+            ]
+        ),
+        _f("label", pa.int8(), doc="1: the human went through this gap"),
+    ]
+)
+
+EXAMPLES_OBJECT = pa.schema(
+    [
+        *_key_fields(),
+        _f("object_index", pa.int8(), doc="1-6, layout file order"),
+        _f("object", pa.string()),
+        *_float_fields(
+            [
+                ("d_start", _NORM, ""),
+                ("d_target", _NORM, ""),
+                ("size", _NORM, ""),
+                ("theta_start", _RAD, ""),
+                ("theta_target", _RAD, ""),
+                ("free_mean", "1", "mean free fraction of the 8 blocks"),
+                ("target_overlap", _NORM, "x overlap with the target"),
+            ]
+        ),
+        _f("label", pa.int8(), doc="1: the human moved this obstacle"),
+    ]
+)
+
+EXAMPLES_DIRECTION = pa.schema(
+    [
+        *_key_fields(),
+        _f("object", pa.string()),
+        *_float_fields(
+            [
+                (f"free_{b}", "1", f"free fraction of block {b}")
+                for b in ("FF", "BB", "LL", "RR", "FR", "FL", "BR", "BL")
+            ]
+        ),
+        _f("hand_dir", pa.string(), doc="approach direction of the hand (categorical)"),
+        _f("target_dir", pa.string(), doc="dir8 object corner -> target corner (categorical)"),
+        _f("label", pa.string(), doc="block the obstacle was moved to"),
+        _f("overlaps_block", pa.bool_(), doc="final position overlaps some block"),
+    ]
+)
+
+EXAMPLES_SEGMENT = pa.schema(
+    [
+        *_key_fields(),
+        _f("i", pa.int8(), doc="row-1 element 1-7 (1-4 gaps, 5-7 obstacles)"),
+        _f("j", pa.int8(), doc="row-2 element 1-7"),
+        *_float_fields(
+            [
+                ("dist", _NORM, "|dx|"),
+                ("orient", "1", "dx/dz minus start-target"),
+                ("collision", "1", "line-sampling overlap"),
+                ("overlap", _NORM, "x overlap with the target band"),
+            ]
+        ),
+        _f("label", pa.int8(), doc="1: the human's path"),
+    ]
+)
+
+EXAMPLES_ARM = pa.schema(
+    [
+        *_key_fields(),
+        _f("k", pa.int8(), doc="transition from keypoint k-1 to k"),
+        *_float_fields(
+            [
+                ("cur_sh", _RAD, ""),
+                ("cur_el", _RAD, ""),
+                ("dist_x", "1", "displacement / L (reference: / L^2, Q7)"),
+                ("dist_z", "1", ""),
+            ]
+        ),
+        _f("dir", pa.string(), doc="approach direction (categorical)"),
+        *_float_fields([("next_sh", _RAD, ""), ("next_el", _RAD, "")]),
+    ]
+)
+
+SEGMENT_TABLES = {
+    "demos": DEMOS,
+    "keypoints": KEYPOINTS,
+    "examples_gap": EXAMPLES_GAP,
+    "examples_object": EXAMPLES_OBJECT,
+    "examples_direction": EXAMPLES_DIRECTION,
+    "examples_segment": EXAMPLES_SEGMENT,
+    "examples_arm": EXAMPLES_ARM,
+}

@@ -191,7 +191,7 @@ def segment_trial(inp: TrialInput, quirks: Quirks) -> Segmentation:
         raise Rejected("target_not_moved", "the Target has no motion period")
     if sum(flags) > 0 and len(periods) < 2:
         raise Rejected("flagged_not_moved", "an object is flagged but fewer than 2 objects moved")
-    for name, (a, b) in periods.items():
+    for name, (a, _) in periods.items():
         if a < 0:
             raise Rejected("period_before_start", f"'{name}' moves from the first sample")
 

@@ -1,0 +1,166 @@
+"""The segment stage: every demonstration into keypoints and learner examples, per mode.
+
+Outputs under `out`, for each mode in params (`reference`, `corrected`):
+    <mode>/demos.parquet          one row per structured successful trial
+    <mode>/keypoints.parquet      one row per keypoint of each segmented demo
+    <mode>/examples_{gap,object,direction,segment,arm}.parquet
+    report.json                   counts per mode (DVC metric)
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing
+import os
+from collections import Counter
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from pipeline import schemas
+from pipeline.atomic import atomic_dir
+from pipeline.core.modes import quirks
+from pipeline.errors import SourceError
+from pipeline.ingest.run import progress_enabled
+from pipeline.params import SegmentParams
+from pipeline.segment.inputs import demo_trials, participant_demos
+from pipeline.segment.tables import add_demo, new_tables
+
+
+def segment_participant(
+    ingest_dir: str, participant: str, trials: list[dict], modes: tuple[str, ...]
+) -> dict[str, dict[str, pa.Table]]:
+    """Segment one participant's demos in every mode; tables per mode."""
+    out = {}
+    plain = None
+    for mode in modes:
+        q = quirks(mode)
+        if q.mirror_left_handed and trials and trials[0]["handedness"] == "left":
+            demos = participant_demos(Path(ingest_dir), participant, trials, True)
+        else:
+            plain = plain or participant_demos(Path(ingest_dir), participant, trials, False)
+            demos = plain
+        tables = new_tables()
+        for demo in demos:
+            add_demo(tables, demo, q)
+        out[mode] = {name: cols.table() for name, cols in tables.items()}
+    return out
+
+
+def run(
+    params: SegmentParams,
+    ingest_dir: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    quiet: bool = False,
+) -> dict:
+    """Segment every demo of the ingest output in `ingest_dir`; return the report."""
+    ingest_dir = Path(ingest_dir)
+    if not (ingest_dir / "trials.parquet").exists():
+        raise SourceError(f"'{ingest_dir}' is not an ingest output: no trials.parquet")
+    demos = demo_trials(ingest_dir).to_pylist()
+    by_participant: dict[str, list[dict]] = {}
+    for row in demos:
+        by_participant.setdefault(row["participant"], []).append(row)
+    jobs = sorted(by_participant.items(), key=lambda kv: -len(kv[1]))
+    bar = tqdm(
+        total=len(jobs), desc="segment", unit="participant", disable=not progress_enabled(quiet)
+    )
+    results: dict[str, dict] = {}
+    if params.workers == 1 or len(jobs) <= 1:
+        for p, rows in jobs:
+            results[p] = segment_participant(str(ingest_dir), p, rows, params.modes)
+            bar.update()
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(params.workers, mp_context=ctx) as pool:
+            futures = {
+                pool.submit(segment_participant, str(ingest_dir), p, rows, params.modes): p
+                for p, rows in jobs
+            }
+            for fut in cf.as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update()
+    bar.close()
+    report = {"demos": len(demos), "modes": {}}
+    with atomic_dir(out_dir) as tmp:
+        for mode in params.modes:
+            (tmp / mode).mkdir()
+            tables = {}
+            for name, schema in schemas.SEGMENT_TABLES.items():
+                parts = [results[p][mode][name] for p in sorted(results)]
+                table = pa.concat_tables(parts) if parts else schema.empty_table()
+                tables[name] = schemas.conform(table, schema, name)
+                pq.write_table(tables[name], tmp / mode / f"{name}.parquet")
+            report["modes"][mode] = mode_report(tables)
+        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def _counts(table: pa.Table, column: str) -> dict:
+    return dict(
+        sorted(
+            Counter(table.column(column).to_pylist()).items(), key=lambda kv: (-kv[1], str(kv[0]))
+        )
+    )
+
+
+def mode_report(t: dict[str, pa.Table]) -> dict:
+    """Counts of one mode, comparable with hlp-reference.md §12."""
+    demos = t["demos"]
+    seg = demos.filter(pc.equal(demos["status"], "segmented"))
+    rejected = demos.filter(pc.equal(demos["status"], "rejected"))
+    direction = t["examples_direction"]
+    rows = seg.to_pylist()
+    flags_in_object_rows = {"row1": Counter(), "row2": Counter()}
+    for r in rows:
+        for k in (1, 2):
+            if r[f"row{k}_kind"] == "object":
+                flags = r["gap_flags_go"][4 * (k - 1) : 4 * k]
+                flags_in_object_rows[f"row{k}"][sum(flags)] += 1
+    disagree = Counter()
+    for r in rows:
+        for k in (1, 2):
+            log, armed, geo = (
+                r[f"row{k}_object"],
+                r[f"row{k}_object_arm"],
+                r[f"row{k}_object_geometry"],
+            )
+            if r[f"row{k}_kind"] != "object":
+                continue
+            disagree["object_rows"] += 1
+            disagree["log_vs_arm_contact"] += log != armed
+            disagree["log_vs_geometry"] += log != geo
+            disagree["arm_contact_vs_geometry"] += armed != geo
+    examples = {}
+    for name in ("examples_gap", "examples_object", "examples_segment"):
+        examples[name] = {
+            "rows": t[name].num_rows,
+            "positive": int(pc.sum(t[name]["label"]).as_py() or 0),
+        }
+    examples["examples_direction"] = {
+        "rows": direction.num_rows,
+        "labels": _counts(direction, "label"),
+        "no_block_overlapped": int(pc.sum(pc.invert(direction["overlaps_block"])).as_py() or 0),
+    }
+    examples["examples_arm"] = {
+        "rows": t["examples_arm"].num_rows,
+        "dir": _counts(t["examples_arm"], "dir"),
+    }
+    return {
+        "segmented": seg.num_rows,
+        "rejected": rejected.num_rows,
+        "rejected_by_reason": _counts(rejected, "reason_code"),
+        "interaction": _counts(seg, "interaction"),
+        "segmented_per_participant": dict(
+            sorted(Counter(seg.column("participant").to_pylist()).items())
+        ),
+        "examples": examples,
+        "gap_flags_in_object_rows": {
+            k: dict(sorted(v.items())) for k, v in flags_in_object_rows.items()
+        },
+        "dominant_object_disagreement": dict(disagree),
+    }
