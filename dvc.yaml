@@ -23,3 +23,24 @@ stages:
     metrics:
       - data/ingested/report.json:
           cache: false
+  segment:
+    cmd: hlp segment --in data/ingested --out data/segmented --rrd logs/segment.rrd --quiet
+    deps:
+      - data/ingested/trials.parquet
+      - data/ingested/frames
+      - data/ingested/objects.parquet
+      - data/ingested/interactions.parquet
+      - pipeline/core
+      - pipeline/segment
+      - pipeline/schemas.py
+      - pipeline/rerun_io.py
+      - pipeline/params.py
+    params:
+      - segment
+    outs:
+      - data/segmented/reference
+      - data/segmented/corrected
+      - logs/segment.rrd
+    metrics:
+      - data/segmented/report.json:
+          cache: false

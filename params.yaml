@@ -13,3 +13,17 @@ ingest:
     - sub_03/T004
   mcap_compression: zstd
   mcap_zstd_level: 1
+
+segment:
+  # reference: the authors' code, quirks included; corrected: plain bugs fixed (docs/decisions.md)
+  modes:
+    - reference
+    - corrected
+  workers: 2
+  # Demos drawn in logs/segment.rrd, in rerun_mode.
+  rerun_demos:
+    - sub_01/T025
+    - sub_01/T012
+    - sub_01/T011
+    - sub_02/T020
+  rerun_mode: reference

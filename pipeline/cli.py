@@ -42,6 +42,10 @@ def _segment(args: argparse.Namespace) -> int:
     params = SegmentParams.from_dict(values)
     t0 = time.perf_counter()
     report = run(params, args.inp, args.out, quiet=args.quiet)
+    if args.rrd:
+        from pipeline.segment.view import save_segment_recording
+
+        save_segment_recording(args.inp, params.rerun_demos, params.rerun_mode, args.rrd)
     for mode, r in report["modes"].items():
         print(
             f"segment [{mode}]: {report['demos']} demos, {r['segmented']} segmented, "
@@ -49,6 +53,19 @@ def _segment(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     print(f"segment: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    from pipeline import rerun_io
+    from pipeline.segment.view import demo_view, parse_trial
+
+    view = demo_view(args.inp, args.participant, parse_trial(args.trial), args.mode)
+    if args.save:
+        rerun_io.save_demos(args.save, [view])
+        print(f"view: saved {args.save}", file=sys.stderr)
+    else:
+        rerun_io.show_demos([view])
     return 0
 
 
@@ -70,10 +87,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("segment", help="demonstrations -> keypoints and learner examples")
     p.add_argument("--in", dest="inp", required=True, help="ingest output folder")
     p.add_argument("--out", required=True, help="output folder (replaced atomically)")
+    p.add_argument("--rrd", default=None, help="write a rerun recording of selected demos")
     p.add_argument("--params", default="params.yaml", help="params file (section 'segment')")
     p.add_argument("--workers", type=int, default=None, help="override segment.workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_segment)
+
+    p = sub.add_parser("view", help="open (or --save) a rerun recording of one segmented demo")
+    p.add_argument("participant", help="e.g. sub_01")
+    p.add_argument("trial", help="e.g. 25 or T025")
+    p.add_argument("--in", dest="inp", default="data/ingested", help="ingest output folder")
+    p.add_argument("--mode", default="reference", help="reference | corrected")
+    p.add_argument("--save", default=None, help="write FILE.rrd instead of opening a viewer")
+    p.set_defaults(func=_view)
     return parser
 
 

@@ -74,11 +74,13 @@ class SegmentParams:
             'corrected': plain bugs fixed; see docs/decisions.md).
         workers: worker processes (participants in parallel).
         rerun_demos: demos ('sub_01/T025') drawn in logs/segment.rrd.
+        rerun_mode: the mode drawn in logs/segment.rrd.
     """
 
     modes: tuple[str, ...] = ("reference", "corrected")
     workers: int = 2
     rerun_demos: tuple[str, ...] = ("sub_01/T025", "sub_01/T012", "sub_01/T011", "sub_02/T020")
+    rerun_mode: str = "reference"
 
     def __post_init__(self):
         from pipeline.core.modes import MODES
@@ -91,6 +93,8 @@ class SegmentParams:
         bad = [t for t in self.rerun_demos if not _TRIAL_REF.match(str(t))]
         if bad:
             raise ParamsError(f"segment.rerun_demos: {bad} are not of the form 'sub_01/T025'")
+        if self.rerun_mode not in self.modes:
+            raise ParamsError(f"segment.rerun_mode {self.rerun_mode!r} is not in {self.modes}")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> SegmentParams:

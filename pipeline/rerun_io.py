@@ -34,6 +34,10 @@ COLORS = {
     "target": (60, 120, 230, 255),
     "arm": (240, 240, 240, 255),
     "hand_path": (250, 220, 60, 255),
+    "gap": (120, 200, 255, 50),
+    "gap_chosen": (60, 230, 90, 150),
+    "row": (200, 200, 200, 255),
+    "keypoint": (255, 60, 200, 255),
 }
 
 
@@ -69,6 +73,7 @@ class TrialTracks:
     yaw_deg: dict[str, np.ndarray]
     layout: list[dict]
     info: str
+    arm_joints: tuple[str, ...] = ARM_JOINTS
 
 
 def _recording(path: Path) -> rr.RecordingStream:
@@ -157,16 +162,17 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
                 colors=np.tile(COLORS["target"], (n, 1)),
             ),
         )
-    joints = np.stack([to_display(trial.bodies[j]) for j in ARM_JOINTS], axis=1)  # (n, 4, 3)
+    names = trial.arm_joints
+    joints = np.stack([to_display(trial.bodies[j]) for j in names], axis=1)  # (n, joints, 3)
     n = len(trial.time)
     rec.send_columns(
         f"{root}/arm/joints",
         indexes=indexes,
         columns=rr.Points3D.columns(
             positions=joints.reshape(-1, 3),
-            radii=np.full(n * len(ARM_JOINTS), 0.012),
-            labels=list(ARM_JOINTS) * n,
-        ).partition([len(ARM_JOINTS)] * n),
+            radii=np.full(n * len(names), 0.012),
+            labels=list(names) * n,
+        ).partition([len(names)] * n),
     )
     rec.send_columns(
         f"{root}/arm/links",
@@ -182,16 +188,133 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class DemoOverlay:
+    """The segmentation drawn over a trial.
+
+    Attributes:
+        gaps: (8, 6) gap boxes as Unity (x, y, z) centre and (width, height, depth) [m].
+        chosen_gaps: gap ids (1-8) the human went through.
+        rows: ((label, y, z), ...) row lines across the table at height y, depth z [m].
+        keypoints: ((label, Unity xyz [m], sample), ...).
+        decisions: markdown text, the decision per row.
+        angles: (n, 2) shoulder and elbow angle per sample [rad].
+    """
+
+    gaps: np.ndarray
+    chosen_gaps: tuple[int, ...]
+    rows: tuple[tuple[str, float, float], ...]
+    keypoints: tuple[tuple[str, np.ndarray, int], ...]
+    decisions: str
+    angles: np.ndarray
+
+
+def _log_overlay(rec: rr.RecordingStream, trial: TrialTracks, overlay: DemoOverlay) -> None:
+    root = f"trials/{trial.name}"
+    for k, box in enumerate(overlay.gaps, start=1):
+        chosen = k in overlay.chosen_gaps
+        rec.log(
+            f"{root}/gaps/gap_{k}",
+            rr.Boxes3D(
+                centers=[to_display(box[:3])],
+                sizes=[extent_to_display(*box[3:])],
+                colors=[COLORS["gap_chosen"] if chosen else COLORS["gap"]],
+                fill_mode="solid",
+                labels=[f"gap {k}" + (" (chosen)" if chosen else "")],
+            ),
+            static=True,
+        )
+    x0, x1 = -0.37, 0.37
+    for label, y, z in overlay.rows:
+        rec.log(
+            f"{root}/rows/{label.replace(' ', '_')}",
+            rr.LineStrips3D(
+                [to_display([[x0, y, z], [x1, y, z]])], colors=[COLORS["row"]], labels=[label]
+            ),
+            static=True,
+        )
+    rec.log(
+        f"{root}/keypoints",
+        rr.Points3D(
+            to_display(np.array([p for _, p, _ in overlay.keypoints])),
+            labels=[label for label, _, _ in overlay.keypoints],
+            colors=[COLORS["keypoint"]] * len(overlay.keypoints),
+            radii=[0.01] * len(overlay.keypoints),
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/decisions",
+        rr.TextDocument(overlay.decisions, media_type="text/markdown"),
+        static=True,
+    )
+    indexes = _indexes(trial.time)
+    for j, name in enumerate(("theta_sh", "theta_el")):
+        rec.send_columns(
+            f"{root}/angles/{name}",
+            indexes=indexes,
+            columns=rr.Scalars.columns(scalars=overlay.angles[:, j]),
+        )
+
+
+def save_demos(path: str | Path, demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
+    """Write one .rrd of segmented demos (scene, arm, gaps, keypoints, decisions, angles)."""
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        rec = _recording(path)
+        rec.save(tmp, default_blueprint=_demo_blueprint([t for t, _ in demos]))
+        _log_demos(rec, demos)
+        rec.flush()
+        rec.disconnect()
+
+
+def show_demos(demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
+    """Open the rerun viewer on segmented demos (needs a display)."""
+    rec = rr.RecordingStream(APP_ID, recording_id="hlp-view")
+    rec.spawn(default_blueprint=_demo_blueprint([t for t, _ in demos]))
+    _log_demos(rec, demos)
+    rec.flush()
+
+
+def _log_demos(rec, demos) -> None:
+    for trial, overlay in demos:
+        _log_trial(rec, trial)
+        _log_overlay(rec, trial, overlay)
+
+
+def _demo_blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
+    views = [
+        rrb.Horizontal(
+            _scene_view(t),
+            rrb.Vertical(
+                rrb.TextDocumentView(origin=f"trials/{t.name}/decisions", name="decisions"),
+                rrb.TimeSeriesView(origin=f"trials/{t.name}/angles", name="arm angles [rad]"),
+                row_shares=[1, 1],
+            ),
+            column_shares=[3, 2],
+            name=t.name,
+        )
+        for t in trials
+    ]
+    return rrb.Blueprint(
+        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
+    )
+
+
+def _scene_view(t: TrialTracks) -> rrb.Spatial3DView:
+    return rrb.Spatial3DView(
+        origin=f"trials/{t.name}",
+        name=t.name,
+        eye_controls=rrb.EyeControls3D(
+            position=(0.0, -0.75, 1.75), look_target=(0.0, 0.0, 0.73), eye_up=(0, 0, 1)
+        ),
+    )
+
+
 def _blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
     views = [
         rrb.Horizontal(
-            rrb.Spatial3DView(
-                origin=f"trials/{t.name}",
-                name=t.name,
-                eye_controls=rrb.EyeControls3D(
-                    position=(0.0, -0.95, 1.45), look_target=(0.0, 0.0, 0.75), eye_up=(0, 0, 1)
-                ),
-            ),
+            _scene_view(t),
             rrb.TextDocumentView(origin=f"trials/{t.name}/info", name="info"),
             column_shares=[4, 1],
             name=t.name,

@@ -1,0 +1,172 @@
+"""Rerun views of segmented demos: `hlp view` and logs/segment.rrd.
+
+A demo is segmented again here with the core (deterministic, a few ms), so the view shows
+exactly what the segment stage computes. In a mode that mirrors left-handed participants the
+whole demo is shown mirrored (x negated), as the learners see it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from pipeline import rerun_io
+from pipeline.core import arm
+from pipeline.core import examples as ex
+from pipeline.core.modes import quirks
+from pipeline.core.segmentation import Rejected, segment_trial
+from pipeline.dataset import BODIES, TRIAL_DIR_RE
+from pipeline.errors import HlpError
+from pipeline.ingest.run import read_trial_frames
+from pipeline.segment.inputs import demo_trials, participant_demos
+
+OBSTACLE_HEIGHT = 0.12  # m
+
+
+def parse_trial(text: str) -> int:
+    """'25', 'T025' -> 25."""
+    m = TRIAL_DIR_RE.match(text) if text.upper().startswith("T") else None
+    try:
+        return int(m.group(1)) if m else int(text)
+    except ValueError:
+        raise HlpError(f"trial {text!r} is not a number like 25 or T025") from None
+
+
+def demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
+    """(TrialTracks, DemoOverlay) of one demo; HlpError naming the valid choices."""
+    ingest_dir = Path(ingest_dir)
+    demos = demo_trials(ingest_dir)
+    rows = demos.filter(pc.equal(demos["participant"], participant)).to_pylist()
+    if not rows:
+        found = sorted(set(demos.column("participant").to_pylist()))
+        raise HlpError(f"participant {participant!r} has no demos; found: {', '.join(found)}")
+    row = next((r for r in rows if r["trial"] == trial), None)
+    if row is None:
+        valid = " ".join(str(r["trial"]) for r in rows)
+        raise HlpError(f"{participant} trial {trial} is not a structured success; demos: {valid}")
+    q = quirks(mode)
+    mirror = q.mirror_left_handed and row["handedness"] == "left"
+    (demo,) = participant_demos(ingest_dir, participant, [row], mirror)
+    try:
+        if demo.rejected is not None:
+            raise demo.rejected
+        seg = segment_trial(demo.inp, q)
+        ex.segment_examples(seg, demo.inp.scene, q)
+        directions = ex.direction_examples(seg, demo.inp.scene, demo.final_positions, q)
+    except Rejected as exc:
+        raise HlpError(f"{participant} T{trial:03d} is rejected in {mode} mode: {exc}") from None
+    tracks = _tracks(ingest_dir, participant, trial, mirror, row, mode)
+    return tracks, _overlay(demo, seg, {d.obj: d.label for d in directions}, tracks)
+
+
+def _tracks(ingest_dir, participant, trial, mirror, row, mode) -> rerun_io.TrialTracks:
+    frames = read_trial_frames(ingest_dir, participant, trial)
+    objects = pq.read_table(
+        ingest_dir / "objects.parquet",
+        filters=[("participant", "=", participant), ("trial", "=", trial)],
+    )
+    sign = -1.0 if mirror else 1.0
+    layout = []
+    for r in objects.to_pylist():
+        layout.append({**r, "x": 0.0 + sign * r["x"]})
+    bodies, yaw = {}, {}
+    for key in BODIES.values():
+        xyz = np.column_stack(
+            [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
+        ).astype(np.float64)
+        xyz[:, 0] *= sign
+        bodies[key] = xyz
+        yaw[key] = sign * frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
+    l0 = np.linalg.norm((bodies["shoulder"] - bodies["elbow"])[0, [0, 2]])
+    bodies["neck"] = bodies["shoulder"] - np.array([l0, 0.0, 0.0])
+    info = (
+        f"- **mode**: {mode}{' (mirrored: left-handed)' if mirror else ''}\n"
+        f"- **participant**: {participant}, handedness {row['handedness']}\n"
+        f"- **trial**: {trial}, {row['n_samples']} samples"
+    )
+    return rerun_io.TrialTracks(
+        name=f"{participant}_T{trial:03d}",
+        time=frames.column("time").to_numpy(),
+        bodies=bodies,
+        yaw_deg=yaw,
+        layout=layout,
+        info=info,
+        arm_joints=("neck", "shoulder", "elbow", "hand"),
+    )
+
+
+def _overlay(demo, seg, labels: dict[str, str], tracks) -> rerun_io.DemoOverlay:
+    scene = demo.inp.scene
+    table_y = next((r["y"] for r in tracks.layout if r["object"] == "TableTop"), 0.73)
+    box_y = table_y + OBSTACLE_HEIGHT / 2
+    gaps = np.array(
+        [
+            [b[0] + b[2] / 2, box_y, b[1] + b[3] / 2, b[2], OBSTACLE_HEIGHT, b[3]]
+            for b in scene.gaps_bl
+        ]
+    )
+    hand = tracks.bodies["hand"]
+    names = {
+        "start": "start",
+        "gap": "",
+        "approach": "approach ",
+        "end_of_move": "end ",
+        "target": "target",
+    }
+    keypoints = []
+    for k in seg.keypoints:
+        element = k.element.removeprefix("FailOnTouchObstacle")
+        label = names[k.kind] + (element if k.kind in ("gap", "approach", "end_of_move") else "")
+        keypoints.append(
+            (f"{label} ({k.direction})" if k.kind != "start" else label, hand[k.sample], k.sample)
+        )
+    lines = [f"**interaction** {list(seg.interaction)} (1: moved an object)", ""]
+    for r in (1, 2):
+        if seg.interaction[r - 1]:
+            name = next(m for m in seg.moved if (scene.names.index(m) < 3) == (r == 1))
+            lines.append(
+                f"- **row {r}**: moved {name.removeprefix('FailOnTouchObstacle')}"
+                f" to {labels[name]} (motion in samples {seg.periods[name]})"
+            )
+        else:
+            lines.append(f"- **row {r}**: through gap {seg.selected_gaps[r - 1]}")
+    lines.append(f"- **goal sample**: {seg.goal}; L = {seg.lengths.total:.3f} m")
+    config = arm.configuration(
+        demo.inp.hand,
+        demo.inp.elbow,
+        demo.inp.shoulder,
+        arm.neck(demo.inp.shoulder, demo.inp.elbow),
+    )
+    chosen = tuple(g for g in seg.selected_gaps if g)
+    rows = tuple((f"row {k + 1}", table_y + 0.001, float(z)) for k, z in enumerate(scene.row_y))
+    return rerun_io.DemoOverlay(gaps, chosen, rows, tuple(keypoints), "\n".join(lines), config)
+
+
+def demo_refs(selection, ingest_dir: Path) -> list[tuple[str, int]]:
+    """Parse 'sub_01/T025' references, keeping those that are demos of this ingest output."""
+    demos = demo_trials(ingest_dir)
+    have = set(
+        zip(demos.column("participant").to_pylist(), demos.column("trial").to_pylist(), strict=True)
+    )
+    refs = []
+    for ref in selection:
+        participant, t = ref.split("/")
+        key = (participant, parse_trial(t))
+        if key in have:
+            refs.append(key)
+    return refs
+
+
+def save_segment_recording(ingest_dir: Path, selection, mode: str, path) -> list[str]:
+    """Write the demos of `selection` that exist and segment in `mode` to one .rrd."""
+    views = []
+    for participant, trial in demo_refs(selection, ingest_dir):
+        try:
+            views.append(demo_view(ingest_dir, participant, trial, mode))
+        except HlpError:
+            continue
+    rerun_io.save_demos(path, views)
+    return [t.name for t, _ in views]
