@@ -74,3 +74,44 @@ def full_ingest(full_zip, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("full") / "ingested"
     run(IngestParams(workers=2), full_zip, out, quiet=True)
     return out
+
+
+def load_demo(ingest_dir: Path, participant: str, trial: int, mirror: bool = False):
+    """The segment stage's input of one demo, built from an ingest output."""
+    import pyarrow.compute as pc
+
+    from pipeline.segment.inputs import demo_trials, participant_demos
+
+    demos = demo_trials(ingest_dir)
+    rows = demos.filter(
+        pc.and_(pc.equal(demos["participant"], participant), pc.equal(demos["trial"], trial))
+    ).to_pylist()
+    (demo,) = participant_demos(ingest_dir, participant, rows, mirror)
+    return demo
+
+
+@pytest.fixture(scope="session")
+def sample_segment(sample_ingest, tmp_path_factory) -> Path:
+    """The sample ingest segmented in both modes, with its rerun recording."""
+    from pipeline.params import SegmentParams
+    from pipeline.segment.run import run
+    from pipeline.segment.view import save_segment_recording
+
+    out = tmp_path_factory.mktemp("segment") / "segmented"
+    params = SegmentParams(workers=2)
+    run(params, sample_ingest, out, quiet=True)
+    save_segment_recording(
+        sample_ingest, params.rerun_demos, "reference", out.parent / "segment.rrd"
+    )
+    return out
+
+
+@pytest.fixture(scope="session")
+def full_segment(full_ingest, tmp_path_factory) -> Path:
+    """The full archive segmented in both modes (about 20 s on 2 cores)."""
+    from pipeline.params import SegmentParams
+    from pipeline.segment.run import run
+
+    out = tmp_path_factory.mktemp("full_segment") / "segmented"
+    run(SegmentParams(workers=2), full_ingest, out, quiet=True)
+    return out

@@ -146,11 +146,13 @@ def _demo_fields(seg: Segmentation, scene: ts.Scene, directions, path_labels) ->
     for r in (1, 2):
         moved = [m for m in seg.moved if (scene.names.index(m) < 3) == (r == 1)]
         if seg.interaction[r - 1]:
+            event = next(e for e in seg.pick_push if e.obj == moved[0])
             fields.update(
                 {
                     f"row{r}_kind": "object",
                     f"row{r}_object": moved[0],
                     f"row{r}_direction": by_obj[moved[0]],
+                    f"row{r}_interaction": event.kind,
                 }
             )
         else:

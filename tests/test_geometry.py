@@ -1,0 +1,112 @@
+"""Geometry primitives (hlp-reference.md §3): hand-computed cases and the §11.5 lso vectors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.core import geometry as g
+
+
+def test_interval_overlap_semantics():
+    assert g.ovl(0, 2, 1, 3) == 1  # s1 <= s2 <= e1
+    assert g.ovl(1, 3, 0, 2) == 1  # s2 <= s1 <= e2
+    assert g.ovl(0, 1, 1, 2) == 0  # touching
+    assert g.ovl(0, 1, 2, 3) == 0  # disjoint
+    assert g.ovl(0.5, 0.5, 0, 1) == 0  # degenerate first interval
+    assert g.ovl(0, 4, 1, 2) == 1  # containment
+
+
+def test_area_and_blocks_of_t025_long():
+    long_bl = g.c_to_bl([-0.0775, -0.105, 0.15, 0.05])
+    blocks = g.direction_blocks(long_bl)
+    expected = {  # §11.1
+        "FF": [-0.1525, -0.08, 0.15, 0.075], "BB": [-0.1525, -0.205, 0.15, 0.075],
+        "LL": [-0.3775, -0.13, 0.225, 0.05], "RR": [-0.0025, -0.13, 0.225, 0.05],
+        "FR": [-0.0025, -0.08, 0.225, 0.075], "FL": [-0.3775, -0.08, 0.225, 0.075],
+        "BR": [-0.0025, -0.205, 0.225, 0.075], "BL": [-0.3775, -0.205, 0.225, 0.075],
+    }  # fmt: skip
+    for name, block in zip(g.BLOCKS, blocks, strict=True):
+        np.testing.assert_allclose(block, expected[name], atol=1e-12)
+    assert g.area(long_bl, long_bl) == pytest.approx(0.15 * 0.05)
+    assert g.area(blocks[0], long_bl) == 0  # blocks only touch the object
+
+
+def test_dir8_labels_and_zero():
+    assert g.dir8((0, 0), (0, 1)) == "FF"
+    assert g.dir8((0, 0), (1, 1)) == "FR"
+    assert g.dir8((0, 0), (-1, -1)) == "BL"
+    assert g.dir8((0, 0), (-1, 0)) == "LL"
+    assert g.dir8((1, 1), (1, 1)) is None
+
+
+def test_angle_range():
+    assert g.ang([1, 0], [0, 1]) == pytest.approx(np.pi / 2)
+    assert g.ang([1, 0], [-1, 0]) == pytest.approx(np.pi)
+
+
+def test_matlab_colon_is_symmetric_and_exact_at_the_ends():
+    v = g.matlab_colon(0.0, 0.1, 1.0)
+    assert len(v) == 11 and v[0] == 0.0 and v[-1] == 1.0 and v[5] == 0.5
+    np.testing.assert_allclose(v, np.linspace(0, 1, 11), atol=1e-15)
+    w = g.matlab_colon(1.0, -0.25, 0.0)
+    np.testing.assert_array_equal(w, [1.0, 0.75, 0.5, 0.25, 0.0])
+    assert len(g.matlab_colon(0.0, 0.3, 1.0)) == 4  # 0, .3, .6, .9
+
+
+@pytest.mark.parametrize(
+    "p_f, r_end, rects, theta, flip, expected",
+    [
+        ((0, 0.1), 0.025, [[0, 0.05, 0.023, 0.021]], np.pi / 2, False, 0.76055),
+        (
+            (0, 0.1),
+            0.025,
+            [[0, 0.05, 0.023, 0.021], [0.3, 0.3, 0.1, 0.1]],
+            np.pi / 2,
+            False,
+            0.38028,
+        ),
+        ((0.1, 0.05), 0.025, [[0.05, 0.03, 0.033, 0.027]], np.arctan2(0.05, 0.1), False, 0.97160),
+        ((0.1, 0.05), 0.065, [[0.05, 0.03, 0.033, 0.027]], np.arctan2(0.05, 0.1), True, 0.59004),
+    ],
+)
+def test_lso_synthetic_vectors(p_f, r_end, rects, theta, flip, expected):
+    """hlp-reference.md §11.5."""
+    assert g.lso((0, 0), p_f, 0.025, r_end, np.array(rects), theta, flip) == pytest.approx(
+        expected, abs=1e-4
+    )
+
+
+def test_lso_is_zero_far_away_and_one_for_a_covered_rect():
+    assert (
+        g.lso((0, 0), (0, 0.1), 0.025, 0.025, np.array([[1, 1, 0.1, 0.1]]), np.pi / 2, False) == 0
+    )
+    # A rectangle inside the swept band: lines every 1 cm, points every 4.1 mm, so the
+    # bounding box of the marked points covers most of it: 0.04 x 0.0449 of 0.05 x 0.05.
+    value = g.lso(
+        (0, -0.1),
+        (0, 0.1),
+        0.05,
+        0.05,
+        np.array([[0, 0, 0.05, 0.05]]),
+        np.pi / 2,
+        False,
+        perpendicular=True,
+    )
+    assert value == pytest.approx(0.04 * (11 * 0.2 / 49) / 0.05**2)
+
+
+def test_free_fractions_sum_occluder_overlaps():
+    rect = np.array([0.0, 0.0, 0.1, 0.05])
+    assert np.all(g.free_fractions(rect, rect[None, :]) == 1)  # itself: harmless
+    # An occluder covering the whole RR block.
+    rr_block = g.direction_blocks(rect)[3]
+    free = g.free_fractions(rect, np.vstack([rr_block, rr_block]))
+    assert free[3] == pytest.approx(-1.0)  # summed, not unioned, as the reference does
+
+
+def test_remove_rect_modes():
+    rects = np.array([[0.1, 0.2, 0.3, 0.4], [0.2, 0.1, 0.3, 0.4], [1, 1, 1, 1]])
+    # A zero sum of differences also removes the second row (Q47); exact equality does not.
+    assert len(g.remove_rect(rects, rects[0], exact=False)) == 1
+    assert len(g.remove_rect(rects, rects[0], exact=True)) == 2
