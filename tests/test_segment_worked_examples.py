@@ -27,7 +27,7 @@ def t025(sample_ingest):
 
 
 def test_t025_scene_and_gaps(t025):
-    demo, seg = t025
+    demo, _ = t025
     scene = demo.inp.scene
     close(scene.row_y, [-0.105, 0.055])
     gaps = scene.gaps_bl

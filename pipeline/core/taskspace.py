@@ -101,9 +101,17 @@ def make_scene(obstacles_c, names, target_xy, start) -> Scene:
         idx = np.flatnonzero(obstacles_c[:, 1] == y)
         if not np.array_equal(idx, np.arange(3 * k, 3 * k + 3)):
             raise SceneError(f"row {k + 1} (y={y}) does not hold obstacles {3 * k + 1}-{3 * k + 3}")
+    for k in range(2):
+        row = obstacles_c[3 * k : 3 * k + 3]
+        order = np.argsort(row[:, 0] - row[:, 2] / 2)
+        left, right = (row[order, 0] - row[order, 2] / 2), (row[order, 0] + row[order, 2] / 2)
+        if (right[:-1] > left[1:]).any():
+            i = int(np.argmax(right[:-1] > left[1:]))
+            a, b = names[3 * k + order[i]], names[3 * k + order[i + 1]]
+            raise SceneError(f"obstacles overlap in row {k + 1}: {a} and {b}")
     gaps = np.vstack([find_gaps(obstacles_c, y) for y in rows])
     if len(gaps) != 8 or (gaps[:, 2] <= 0).any():
-        raise SceneError("obstacles overlap: the rows do not give 4 gaps of positive width each")
+        raise SceneError("the rows do not give 4 gaps of positive width each")
     target_c = np.array([target_xy[0], target_xy[1], TARGET_SIZE, TARGET_SIZE])
     return Scene(obstacles_c, tuple(names), target_c, np.asarray(start, float), rows, gaps)
 
