@@ -110,3 +110,37 @@ def test_remove_rect_modes():
     # A zero sum of differences also removes the second row (Q47); exact equality does not.
     assert len(g.remove_rect(rects, rects[0], exact=False)) == 1
     assert len(g.remove_rect(rects, rects[0], exact=True)) == 2
+
+
+def test_vectorised_colon_matches_the_scalar_definition():
+    rng = np.random.default_rng(1)
+    lo = rng.uniform(-0.5, 0.5, 200)
+    t = rng.choice([-1.0, 1.0], 200) * rng.uniform(0.0, 1.0, 200)
+    width = rng.uniform(0.01, 0.2, 200)
+    hi = lo + width * t
+    d = width * t / 10
+    values, lengths = g._colon_rows(lo, d, hi, 10)
+    for k in range(200):
+        expected = g.matlab_colon(lo[k], d[k], hi[k])
+        assert lengths[k] == len(expected)
+        np.testing.assert_array_equal(values[k, : lengths[k]], expected)
+
+
+def test_batched_lso_equals_one_at_a_time():
+    rng = np.random.default_rng(2)
+    rects = np.column_stack(
+        [
+            rng.uniform(-0.2, 0.2, 6),
+            rng.uniform(-0.1, 0.1, 6),
+            rng.uniform(0.03, 0.15, 6),
+            np.full(6, 0.05),
+        ]
+    )
+    p_i = rng.uniform(-0.2, 0.2, (20, 2))
+    p_f = rng.uniform(-0.2, 0.2, (20, 2))
+    theta = rng.uniform(-np.pi, np.pi, 20)
+    include = rng.random((20, 6)) > 0.3
+    batch = g.lso_batch(p_i, p_f, 0.025, 0.04, rects, theta, True, include=include)
+    for k in range(20):
+        single = g.lso(p_i[k], p_f[k], 0.025, 0.04, rects[include[k]], theta[k], True)
+        assert batch[k] == single

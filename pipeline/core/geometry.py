@@ -122,12 +122,98 @@ def matlab_colon(a: float, d: float, b: float) -> np.ndarray:
     return v
 
 
-def _span(p: float, t: float, r_start: float, r_end: float, step: float, lines: int):
-    lo = p - r_start * t
-    hi = p + r_end * t
-    if lo == hi:
-        return np.full(lines, lo)
-    return matlab_colon(lo, step * t, hi)
+def _colon_rows(lo: np.ndarray, d: np.ndarray, hi: np.ndarray, lines: int):
+    """Vectorised `matlab_colon(lo, d, hi)` per element, plus the reference's special case:
+    lo == hi gives `lines` copies of lo. Returns values (S, lines + 2) and lengths (S,)."""
+    eps = np.finfo(float).eps
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n = np.round((hi - lo) / d)
+    n = np.where(np.isfinite(n), n, 0).astype(np.int64)
+    tol = 2.0 * eps * np.maximum(np.abs(lo), np.abs(hi))
+    sig = np.sign(d)
+    n = np.where(sig * (lo + n * d - hi) > tol, n - 1, n)
+    c = lo + n * d
+    c = np.where(sig * (c - hi) > -tol, hi, c)
+    k = np.arange(lines + 2)[None, :]
+    nn = n[:, None]
+    v = np.where(k <= nn // 2, lo[:, None] + k * d[:, None], c[:, None] - (nn - k) * d[:, None])
+    v = np.where((nn % 2 == 0) & (k == nn // 2), ((lo + c) / 2)[:, None], v)
+    same = lo == hi
+    v = np.where(same[:, None], lo[:, None], v)
+    length = np.where(same, lines, n + 1)
+    return v, length
+
+
+def lso_batch(
+    p_i: np.ndarray,
+    p_f: np.ndarray,
+    r_start,
+    r_end,
+    rects_c: np.ndarray,
+    theta,
+    flip: bool,
+    include: np.ndarray | None = None,
+    lines: int = 10,
+    perpendicular: bool = False,
+) -> np.ndarray:
+    """Line-sampling overlap (§3.7) of S segments against one rectangle list, shape (S,).
+
+    Copies of each segment p_i -> p_f, offset along (tx, ty) from -r_start to +r_end in
+    `lines` steps (MATLAB colon semantics), are sampled at 50 points each (MATLAB
+    linspace); for every rectangle the bounding box of the points inside it (inclusive) is
+    divided by the rectangle's area; the result is the mean over all included rectangles,
+    hit or not.
+
+    Args:
+        p_i, p_f: (S, 2) segment end points [m].
+        r_start, r_end: band extent behind and ahead [m], scalars or (S,).
+        rects_c: (M, 4) rectangles, C format.
+        theta: (S,) or scalar angle [rad]. flip=True offsets along (cos, sin); flip=False
+            along (sin, cos), the reference's sheared band (Q6), or along (-sin, cos) when
+            `perpendicular`.
+        include: (S, M) which rectangles count for each segment (default all).
+        lines: R, the number of steps across the band.
+    """
+    p_i = np.atleast_2d(np.asarray(p_i, dtype=np.float64))
+    p_f = np.atleast_2d(np.asarray(p_f, dtype=np.float64))
+    s = len(p_i)
+    rects_c = np.asarray(rects_c, dtype=np.float64).reshape(-1, 4)
+    include = np.ones((s, len(rects_c)), bool) if include is None else np.asarray(include)
+    theta = np.broadcast_to(np.asarray(theta, dtype=np.float64), (s,))
+    r_start = np.broadcast_to(np.asarray(r_start, dtype=np.float64), (s,))
+    r_end = np.broadcast_to(np.asarray(r_end, dtype=np.float64), (s,))
+    if flip:
+        tx, ty = np.cos(theta), np.sin(theta)
+    elif perpendicular:
+        tx, ty = -np.sin(theta), np.cos(theta)
+    else:
+        tx, ty = np.sin(theta), np.cos(theta)
+    step = (r_start + r_end) / lines
+    spans = []
+    for p in (p_i, p_f):
+        for c, t in ((0, tx), (1, ty)):
+            spans.append(_colon_rows(p[:, c] - r_start * t, step * t, p[:, c] + r_end * t, lines))
+    n_lines = np.min([length for _, length in spans], axis=0)  # (S,)
+    (xi, _), (yi, _), (xf, _), (yf, _) = spans
+    k = np.arange(POINTS_PER_LINE)
+    # MATLAB linspace(a, b, 50): a + k (b - a) / 49, both end points exact. (S, lines+2, 50)
+    px = xi[..., None] + k * ((xf - xi) / (POINTS_PER_LINE - 1))[..., None]
+    py = yi[..., None] + k * ((yf - yi) / (POINTS_PER_LINE - 1))[..., None]
+    px[..., 0], px[..., -1] = xi, xf
+    py[..., 0], py[..., -1] = yi, yf
+    valid = (np.arange(px.shape[1])[None, :] < n_lines[:, None])[..., None]  # (S, L, 1)
+    px = np.where(valid, px, np.nan).reshape(s, 1, -1)
+    py = np.where(valid, py, np.nan).reshape(s, 1, -1)
+    bl = c_to_bl(rects_c)
+    x0, y0 = bl[None, :, 0:1], bl[None, :, 1:2]
+    x1, y1 = x0 + bl[None, :, 2:3], y0 + bl[None, :, 3:4]
+    inside = (px >= x0) & (px <= x1) & (py >= y0) & (py <= y1)  # (S, M, points)
+    hit = inside.any(axis=2) & include
+    dx = np.where(inside, px, -np.inf).max(axis=2) - np.where(inside, px, np.inf).min(axis=2)
+    dy = np.where(inside, py, -np.inf).max(axis=2) - np.where(inside, py, np.inf).min(axis=2)
+    ratio = np.where(hit, dx * dy, 0.0) / (bl[:, 2] * bl[:, 3])[None, :]
+    count = include.sum(axis=1)
+    return np.where(count > 0, ratio.sum(axis=1) / np.maximum(count, 1), 0.0)
 
 
 def lso(
@@ -141,58 +227,23 @@ def lso(
     lines: int = 10,
     perpendicular: bool = False,
 ) -> float:
-    """Line-sampling overlap of a swept segment with rectangles (§3.7).
-
-    Copies of the segment p_i -> p_f, offset along (tx, ty) from -r_start to +r_end in
-    `lines` steps, are sampled at 50 points each; for every rectangle the bounding box of the
-    points inside it is divided by the rectangle's area; the result is the mean over *all*
-    rectangles (hit or not).
-
-    Args:
-        p_i, p_f: segment end points (x, y) [m].
-        r_start, r_end: band extent behind and ahead of the segment [m].
-        rects_c: rectangles in C format, shape (M, 4).
-        theta: angle [rad]; flip=True offsets along (cos, sin), flip=False along (sin, cos)
-            (the reference's sheared band, Q6), or (-sin, cos) when `perpendicular`.
-        lines: R, the number of steps across the band.
-    """
+    """`lso_batch` for one segment."""
     rects_c = np.asarray(rects_c, dtype=np.float64).reshape(-1, 4)
     if len(rects_c) == 0:
         return 0.0
-    if flip:
-        tx, ty = np.cos(theta), np.sin(theta)
-    elif perpendicular:
-        tx, ty = -np.sin(theta), np.cos(theta)
-    else:
-        tx, ty = np.sin(theta), np.cos(theta)
-    step = (r_start + r_end) / lines
-    spans = [
-        _span(p[c], t, r_start, r_end, step, lines)
-        for p in (p_i, p_f)
-        for c, t in ((0, tx), (1, ty))
-    ]
-    n = min(len(s) for s in spans)
-    xi, yi, xf, yf = (s[:n] for s in spans)
-    px = _linspace_rows(xi, xf).reshape(1, -1)
-    py = _linspace_rows(yi, yf).reshape(1, -1)
-    bl = c_to_bl(rects_c)
-    x0, y0 = bl[:, 0:1], bl[:, 1:2]
-    x1, y1 = x0 + bl[:, 2:3], y0 + bl[:, 3:4]
-    inside = (px >= x0) & (px <= x1) & (py >= y0) & (py <= y1)  # (M, points)
-    hit = inside.any(axis=1)
-    dx = np.where(inside, px, -np.inf).max(axis=1) - np.where(inside, px, np.inf).min(axis=1)
-    dy = np.where(inside, py, -np.inf).max(axis=1) - np.where(inside, py, np.inf).min(axis=1)
-    ratio = np.where(hit, dx * dy, 0.0) / (bl[:, 2] * bl[:, 3])
-    return float(ratio.sum() / len(rects_c))
-
-
-def _linspace_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rows of MATLAB linspace(a_k, b_k, 50): a + k (b - a) / 49, end points exact."""
-    k = np.arange(POINTS_PER_LINE)
-    out = a[:, None] + k[None, :] * ((b - a) / (POINTS_PER_LINE - 1))[:, None]
-    out[:, 0] = a
-    out[:, -1] = b
-    return out
+    return float(
+        lso_batch(
+            [p_i],
+            [p_f],
+            r_start,
+            r_end,
+            rects_c,
+            theta,
+            flip,
+            lines=lines,
+            perpendicular=perpendicular,
+        )[0]
+    )
 
 
 def remove_rect(rects: np.ndarray, target: np.ndarray, exact: bool) -> np.ndarray:

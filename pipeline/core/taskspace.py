@@ -209,23 +209,34 @@ def path_features(
     occ = path_occluders(scene, walls_as_bl)
     s, t = scene.start, scene.target_c[:2]
     slope_st = (t[0] - s[0]) / (t[1] - s[1])
-    out = np.zeros((len(first), len(second), 4))
-    for i, e1 in enumerate(first):
-        occ_i = g.remove_rect(occ, e1, exact_removal) if first_is_object[i] else occ
-        for j, e2 in enumerate(second):
-            dx, dy = e2[0] - e1[0], e2[1] - e1[1]
-            rects = g.remove_rect(occ_i, e2, exact_removal) if second_is_object[j] else occ_i
-            coll = g.lso(
-                e1[:2],
-                e2[:2],
-                HAND_WIDTH / 2,
-                HAND_WIDTH / 2,
-                rects,
-                np.arctan2(dy, dx),
-                flip=False,
-                perpendicular=perpendicular,
-            )
-            lo, hi = min(e1[0], e2[0]), max(e1[0], e2[0])
-            overlap = g.ovl(lo, hi, t[0] - TARGET_SIZE, t[0] + TARGET_SIZE)
-            out[i, j] = (abs(dx) / normaliser, dx / dy - slope_st, coll, overlap / normaliser)
-    return out
+    first, second = np.asarray(first, float), np.asarray(second, float)
+    n1, n2 = len(first), len(second)
+    e1 = np.repeat(first, n2, axis=0)  # pairs, first-row element outer
+    e2 = np.tile(second, (n1, 1))
+    keep = np.ones((n1 * n2, len(occ)), bool)
+    for elems, is_obj in (
+        (e1, np.repeat(first_is_object, n2)),
+        (e2, np.tile(second_is_object, n1)),
+    ):
+        same = (
+            np.all(occ[None] == elems[:, None], axis=2)
+            if exact_removal
+            else np.sum(occ[None] - elems[:, None], axis=2) == 0
+        )
+        keep &= ~(same & is_obj[:, None])
+    dx, dy = e2[:, 0] - e1[:, 0], e2[:, 1] - e1[:, 1]
+    coll = g.lso_batch(
+        e1[:, :2],
+        e2[:, :2],
+        HAND_WIDTH / 2,
+        HAND_WIDTH / 2,
+        occ,
+        np.arctan2(dy, dx),
+        flip=False,
+        include=keep,
+        perpendicular=perpendicular,
+    )
+    lo, hi = np.minimum(e1[:, 0], e2[:, 0]), np.maximum(e1[:, 0], e2[:, 0])
+    overlap = g.ovl(lo, hi, t[0] - TARGET_SIZE, t[0] + TARGET_SIZE)
+    out = np.column_stack([np.abs(dx) / normaliser, dx / dy - slope_st, coll, overlap / normaliser])
+    return out.reshape(n1, n2, 4)
