@@ -35,31 +35,44 @@ def counts(ingest: Path, q: Quirks, pool) -> dict:
     by_p: dict[str, list[dict]] = {}
     for row in demo_trials(ingest).to_pylist():
         by_p.setdefault(row["participant"], []).append(row)
-    parts = list(pool.map(_one, *zip(*[(str(ingest), p, rows, q) for p, rows in
-                                        sorted(by_p.items())], strict=True)))
-    tables = {n: schemas.conform(pa.concat_tables([p[n] for p in parts]), s, n)
-              for n, s in schemas.SEGMENT_TABLES.items()}
+    parts = list(
+        pool.map(
+            _one,
+            *zip(*[(str(ingest), p, rows, q) for p, rows in sorted(by_p.items())], strict=True),
+        )
+    )
+    tables = {
+        n: schemas.conform(pa.concat_tables([p[n] for p in parts]), s, n)
+        for n, s in schemas.SEGMENT_TABLES.items()
+    }
     r = mode_report(tables)
     e = r["examples"]
     return {
         "segmented": r["segmented"],
-        "[1 1]/[1 0]/[0 0]/[0 1]": "/".join(str(r["interaction"].get(k, 0))
-                                            for k in ("[1 1]", "[1 0]", "[0 0]", "[0 1]")),
+        "[1 1]/[1 0]/[0 0]/[0 1]": "/".join(
+            str(r["interaction"].get(k, 0)) for k in ("[1 1]", "[1 0]", "[0 0]", "[0 1]")
+        ),
         "Cg rows (pos)": f"{e['examples_gap']['rows']} ({e['examples_gap']['positive']})",
         "Co rows (pos)": f"{e['examples_object']['rows']} ({e['examples_object']['positive']})",
         "Cd FF labels": e["examples_direction"]["labels"].get("FF", 0),
-        "Cd LL / RR": "{} / {}".format(*(e["examples_direction"]["labels"].get(k, 0)
-                                         for k in ("LL", "RR"))),
-        "Ra dir FL / FR": "{} / {}".format(*(e["examples_arm"]["dir"].get(k, 0)
-                                             for k in ("FL", "FR"))),
+        "Cd LL / RR": "{} / {}".format(
+            *(e["examples_direction"]["labels"].get(k, 0) for k in ("LL", "RR"))
+        ),
+        "Ra dir FL / FR": "{} / {}".format(
+            *(e["examples_arm"]["dir"].get(k, 0) for k in ("FL", "FR"))
+        ),
         "Ra rows": e["examples_arm"]["rows"],
-        "Cc mean collision": round(float(pa.compute.mean(
-            tables["examples_segment"]["collision"]).as_py()), 5),
-        "Ra mean abs dist_z": round(float(pa.compute.mean(pa.compute.abs(
-            tables["examples_arm"]["dist_z"])).as_py()), 4),
+        "Cc mean collision": round(
+            float(pa.compute.mean(tables["examples_segment"]["collision"]).as_py()), 5
+        ),
+        "Ra mean abs dist_z": round(
+            float(pa.compute.mean(pa.compute.abs(tables["examples_arm"]["dist_z"])).as_py()), 4
+        ),
         "[1 0] labels on (object, gap)": sum(
-            1 for d in tables["demos"].to_pylist()
-            if d["interaction"] == "[1 0]" and d["path_i"] >= 5),
+            1
+            for d in tables["demos"].to_pylist()
+            if d["interaction"] == "[1 0]" and d["path_i"] >= 5
+        ),
     }
 
 
