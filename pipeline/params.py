@@ -101,6 +101,47 @@ class SegmentParams:
         return _from_dict(cls, "segment", values)
 
 
+@dataclasses.dataclass(frozen=True)
+class TrainParams:
+    """Section `train` of params.yaml.
+
+    Attributes:
+        protocol: 'paper' (random 19/5 participant draws, test sets may overlap) or
+            'groupkfold' (disjoint test groups).
+        folds: number of splits.
+        train_participants: participants in each training set ('paper').
+        seed: seeds the splits and every random draw of the training.
+        mc_splits: Monte-Carlo validation splits per learner.
+        segment_max_rows: cap on the weighted training rows of Cc (its RBF SVM on all ~68k
+            rows takes ~55 s a fit here); null trains on all of them.
+        gp_active_set: rows on which Ra's hyper-parameters are fitted.
+        workers: worker processes (mode x fold jobs in parallel).
+    """
+
+    protocol: str = "paper"
+    folds: int = 5
+    train_participants: int = 19
+    seed: int = 1
+    mc_splits: int = 5
+    segment_max_rows: int | None = 20000
+    gp_active_set: int = 1000
+    workers: int = 2
+
+    def __post_init__(self):
+        if self.protocol not in ("paper", "groupkfold"):
+            raise ParamsError(f"train.protocol {self.protocol!r}; valid: ['groupkfold', 'paper']")
+        for name in ("folds", "train_participants", "mc_splits", "gp_active_set", "workers"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ParamsError(f"train.{name} must be an integer >= 1, got {value!r}")
+        if self.segment_max_rows is not None and self.segment_max_rows < 100:
+            raise ParamsError("train.segment_max_rows must be null or at least 100")
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> TrainParams:
+        return _from_dict(cls, "train", values)
+
+
 def load_section(path: str | Path, section: str) -> dict[str, Any]:
     """Read one section of a params.yaml file ({} when the file or section is absent)."""
     path = Path(path)

@@ -307,3 +307,16 @@ SEGMENT_TABLES = {
     "examples_segment": EXAMPLES_SEGMENT,
     "examples_arm": EXAMPLES_ARM,
 }
+
+
+# ---- train stage ----------------------------------------------------------------------------
+
+SPLITS = pa.schema(
+    [
+        _f(
+            "fold", pa.int8(), doc="0-based fold (a 'combination' in the reference)", nullable=False
+        ),
+        _f("participant", pa.string(), nullable=False),
+        _f("role", pa.string(), doc="train | test", nullable=False),
+    ]
+)

@@ -22,6 +22,7 @@ class Quirks:
     fixed_path_label: bool  # Q19: the [1 0] path label on (object, gap), not transposed
     perpendicular_band: bool  # Q6: path-collision band offset perpendicular to the segment
     exact_rect_removal: bool  # Q47: remove a rectangle by exact equality
+    clean_validation: bool  # Q26: split the unique rows before oversampling the training part
 
 
 MODES: dict[str, Quirks] = {

@@ -1,0 +1,164 @@
+"""The train stage: splits, then the five learners per mode and fold.
+
+Outputs under `out`:
+    splits.parquet                       participant -> train/test per fold (read by evaluate)
+    <mode>/fold_<k>/<learner>.skops      gap, object, segment, direction, arm_sh, arm_el
+    <mode>/fold_<k>/<learner>.json       its card: features, classes, training participants,
+                                         validation scores, chosen split, library versions
+    report.json                          validation scores per mode, fold and learner
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from pipeline.atomic import atomic_dir
+from pipeline.core.modes import MODES, quirks
+from pipeline.errors import SourceError
+from pipeline.ingest.run import progress_enabled
+from pipeline.params import TrainParams
+from pipeline.train import learners as L
+from pipeline.train import store
+from pipeline.train.splits import fold_participants, make_splits
+
+TABLES = {
+    "gap": "examples_gap",
+    "object": "examples_object",
+    "segment": "examples_segment",
+    "direction": "examples_direction",
+    "arm": "examples_arm",
+}
+MODELS = ("gap", "object", "segment", "direction", "arm_sh", "arm_el")
+
+
+def fold_seed(seed: int, mode: str, fold: int) -> np.random.Generator:
+    """An independent, reproducible stream per (mode, fold)."""
+    return np.random.default_rng(np.random.SeedSequence([seed, list(MODES).index(mode), fold]))
+
+
+def train_fold(
+    seg_dir: str, out_dir: str, mode: str, fold: int, participants: list[str], params: TrainParams
+) -> dict:
+    """Train every learner of one mode and fold; save models and cards; return scores."""
+    rng = fold_seed(params.seed, mode, fold)
+    leaky = not quirks(mode).clean_validation
+    out = Path(out_dir) / mode / f"fold_{fold}"
+    summary = {}
+    for learner, table in TABLES.items():
+        df = pd.read_parquet(
+            Path(seg_dir) / mode / f"{table}.parquet", filters=[("participant", "in", participants)]
+        )
+        x = L.design(learner, df)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # GP hyper-parameters at their bounds, logged below
+            if learner == "arm":
+                fits = {
+                    f"arm_{a}": L.train_arm(
+                        x, df[f"next_{a}"].to_numpy(), rng, params.mc_splits, params.gp_active_set
+                    )
+                    for a in ("sh", "el")
+                }
+            elif learner == "direction":
+                fits = {
+                    learner: L.train_direction(
+                        x, df["label"].to_numpy(), rng, leaky, params.mc_splits
+                    )
+                }
+            else:
+                cap = params.segment_max_rows if learner == "segment" else None
+                fits = {
+                    learner: L.train_binary(
+                        x, df["label"].to_numpy(), rng, leaky, params.mc_splits, cap
+                    )
+                }
+        for name, fit in fits.items():
+            card = {
+                "learner": name,
+                "mode": mode,
+                "fold": fold,
+                "features": list(L.FEATURES[learner]),
+                "classes": fit.classes,
+                "training_participants": participants,
+                "rows": fit.n_rows,
+                "validation": fit.scores,
+                "chosen_split": fit.chosen,
+                "recipe": "leaky (balance, then split; Q26)"
+                if leaky
+                else "clean (split, then balance the training part)",
+                "seed": params.seed,
+            }
+            store.save(fit.model, out / f"{name}.skops", card)
+            summary[name] = {
+                "rows": fit.n_rows,
+                "chosen_split": fit.chosen,
+                "validation": fit.scores[fit.chosen],
+            }
+    return summary
+
+
+def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bool = False):
+    """Write the splits, train every (mode, fold); return the report."""
+    seg_dir = Path(seg_dir)
+    for mode in modes:
+        if not (seg_dir / mode / "examples_gap.parquet").exists():
+            raise SourceError(f"'{seg_dir}' has no {mode} examples; run `hlp segment` first")
+    demos = pq.read_table(seg_dir / modes[0] / "demos.parquet", columns=["participant"])
+    people = sorted(set(demos.column("participant").to_pylist()))
+    if params.protocol == "paper" and params.train_participants >= len(people):
+        raise SourceError(
+            f"{len(people)} participants cannot give {params.train_participants}"
+            " training participants per fold"
+        )
+    splits = make_splits(
+        people,
+        params.protocol,
+        params.folds,
+        params.train_participants,
+        np.random.default_rng(params.seed),
+    )
+    jobs = [(mode, k) for mode in modes for k in range(params.folds)]
+    report: dict = {"protocol": params.protocol, "folds": params.folds, "modes": {}}
+    with atomic_dir(out_dir) as tmp:
+        pq.write_table(splits, tmp / "splits.parquet")
+        bar = tqdm(total=len(jobs), desc="train", unit="fold", disable=not progress_enabled(quiet))
+        args = [
+            (str(seg_dir), str(tmp), m, k, fold_participants(splits, k, "train"), params)
+            for m, k in jobs
+        ]
+        results = {}
+        if params.workers == 1:
+            for a in args:
+                results[a[2:4]] = train_fold(*a)
+                bar.update()
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with cf.ProcessPoolExecutor(
+                params.workers, mp_context=ctx, initializer=_single_thread
+            ) as pool:
+                futures = {pool.submit(train_fold, *a): a[2:4] for a in args}
+                for fut in cf.as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    bar.update()
+        bar.close()
+        for (mode, k), summary in sorted(results.items()):
+            report["modes"].setdefault(mode, {})[f"fold_{k}"] = summary
+        (tmp / "report.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+    return report
+
+
+def _single_thread() -> None:
+    """Workers share 2 cores: one BLAS thread each."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    os.environ["OMP_NUM_THREADS"] = "1"
