@@ -91,5 +91,5 @@ def subsample(
     keep = []
     for c in np.unique(labels[entries]):
         pos = np.flatnonzero(labels[entries] == c)
-        keep.append(rng.choice(pos, int(round(max_rows * len(pos) / total)), replace=False))
+        keep.append(rng.choice(pos, round(max_rows * len(pos) / total), replace=False))
     return np.bincount(entries[np.concatenate(keep)], minlength=len(weights)).astype(float)
