@@ -44,3 +44,15 @@ stages:
     metrics:
       - data/segmented/report.json:
           cache: false
+  train:
+    cmd: hlp train --in data/segmented --out models --quiet
+    deps:
+      - data/segmented/reference
+      - data/segmented/corrected
+      - pipeline/train
+      - pipeline/core/modes.py
+    params:
+      - train
+      - segment.modes
+    outs:
+      - models

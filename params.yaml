@@ -27,3 +27,15 @@ segment:
     - sub_01/T011
     - sub_02/T020
   rerun_mode: reference
+
+train:
+  # paper: 5 random 19/5 participant draws (test sets may overlap); groupkfold: disjoint folds
+  protocol: paper
+  folds: 5
+  train_participants: 19
+  seed: 1
+  mc_splits: 5
+  # Cc's RBF SVM on all ~68k rows takes ~55 s a fit; its training set is capped (null: all)
+  segment_max_rows: 20000
+  gp_active_set: 1000
+  workers: 2

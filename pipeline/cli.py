@@ -8,7 +8,7 @@ import sys
 import time
 
 from pipeline.errors import HlpError
-from pipeline.params import IngestParams, SegmentParams, load_section
+from pipeline.params import IngestParams, SegmentParams, TrainParams, load_section
 
 
 def _ingest(args: argparse.Namespace) -> int:
@@ -56,6 +56,31 @@ def _segment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _with_workers(section: str, args: argparse.Namespace) -> dict:
+    values = load_section(args.params, section)
+    if getattr(args, "workers", None) is not None:
+        values = {**values, "workers": args.workers}
+    return values
+
+
+def _train(args: argparse.Namespace) -> int:
+    from pipeline.train.run import run
+
+    params = TrainParams.from_dict(_with_workers("train", args))
+    modes = SegmentParams.from_dict(load_section(args.params, "segment")).modes
+    t0 = time.perf_counter()
+    report = run(params, args.inp, args.out, modes, quiet=args.quiet)
+    for mode, folds in report["modes"].items():
+        for fold, learners in folds.items():
+            v = {
+                k: round(x["validation"].get("total", x["validation"].get("rmse")), 3)
+                for k, x in learners.items()
+            }
+            print(f"train [{mode} {fold}]: validation {json.dumps(v)}", file=sys.stderr)
+    print(f"train: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
 def _view(args: argparse.Namespace) -> int:
     from pipeline import rerun_io
     from pipeline.segment.view import demo_view, parse_trial
@@ -92,6 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="override segment.workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_segment)
+
+    p = sub.add_parser("train", help="segment examples -> the five learners per mode and fold")
+    p.add_argument("--in", dest="inp", required=True, help="segment output folder")
+    p.add_argument("--out", required=True, help="models folder (replaced atomically)")
+    p.add_argument("--params", default="params.yaml", help="params file (sections train, segment)")
+    p.add_argument("--workers", type=int, default=None, help="override train.workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_train)
 
     p = sub.add_parser("view", help="open (or --save) a rerun recording of one segmented demo")
     p.add_argument("participant", help="e.g. sub_01")

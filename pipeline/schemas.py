@@ -320,3 +320,49 @@ SPLITS = pa.schema(
         _f("role", pa.string(), doc="train | test", nullable=False),
     ]
 )
+
+
+# ---- evaluate stage -------------------------------------------------------------------------
+
+
+def _eval_fields() -> list[pa.Field]:
+    ints = (
+        "fold",
+        "d1",
+        "d2",
+        "e1",
+        "e2",
+        "e1_paper",
+        "e2_paper",
+        "e1_reference",
+        "e2_reference",
+        "gap_correct",
+        "gaps",
+        "object_correct",
+        "objects",
+        "human_element1",
+        "human_element2",
+        "plan_element1",
+        "plan_element2",
+        "config_count",
+        "candidate_paths",
+    )
+    strings = ("mode", "interaction", "human_row1", "human_row2", "plan_row1", "plan_row2")
+    floats = {
+        "s_hlp": "1",
+        "s_hlp_reference": "1",
+        "s_hlp_paper": "1",
+        "config_sq_error_sh": "rad^2",
+        "config_sq_error_el": "rad^2",
+        "collision": "1",
+        "plan_seconds": "s",
+    }
+    return [
+        *_key_fields(),
+        *(_f(n, pa.int16()) for n in ints),
+        *(_f(n, pa.string()) for n in strings),
+        *(_f(n, pa.float64(), unit=u) for n, u in floats.items()),
+    ]
+
+
+EVAL_TRIALS = pa.schema(_eval_fields())

@@ -23,6 +23,8 @@ class Quirks:
     perpendicular_band: bool  # Q6: path-collision band offset perpendicular to the segment
     exact_rect_removal: bool  # Q47: remove a rectangle by exact equality
     clean_validation: bool  # Q26: split the unique rows before oversampling the training part
+    consistent_test_features: bool  # Q40, Q11: test-time Cc/Cd features computed as in training
+    mean_sweep_direction: bool  # Q9: sweep a link along its ends' mean motion, not the min angle
 
 
 MODES: dict[str, Quirks] = {

@@ -34,12 +34,15 @@ class Scene:
     """A two-row scene (§4), planar coordinates.
 
     Attributes:
-        obstacles_c: (6, 4) C rectangles in file order; rows 1 / 2 are indices 0-2 / 3-5.
-        names: the obstacles' names, file order.
+        obstacles_c: (n, 4) C rectangles; in a recorded scene file order, rows 1 / 2 being
+            indices 0-2 / 3-5.
+        names: the obstacles' names.
         target_c: (4,) C rectangle of the target (size fixed at 0.05 x 0.05).
         start: (2,) start position.
         row_y: (2,) row depths, near row first.
-        gaps_bl: (8, 4) gap rectangles, gaps 1-4 in row 1 left to right, 5-8 in row 2.
+        gaps_bl: (m, 4) gap rectangles, row 1 left to right, then row 2 (8 in a recorded
+            scene: gaps 1-4 and 5-8).
+        obstacle_row, gap_row: (n,), (m,) row (0 or 1) of each obstacle and gap.
     """
 
     obstacles_c: np.ndarray
@@ -48,6 +51,8 @@ class Scene:
     start: np.ndarray
     row_y: np.ndarray
     gaps_bl: np.ndarray
+    obstacle_row: np.ndarray
+    gap_row: np.ndarray
 
     @property
     def obstacles_bl(self) -> np.ndarray:
@@ -71,16 +76,18 @@ def row_depths(obstacles_c: np.ndarray) -> np.ndarray:
     return np.unique(np.asarray(obstacles_c)[:, 1])
 
 
-def find_gaps(obstacles_c: np.ndarray, row_y: float) -> np.ndarray:
-    """Gap rectangles (BL) of one row (§4.2): between the table edges and obstacle edges."""
-    rects = np.asarray(obstacles_c)
-    in_row = rects[rects[:, 1] == row_y]
+def find_gaps(
+    in_row: np.ndarray, row_y: float, left: float = TABLE_LEFT, right: float = TABLE_RIGHT
+) -> np.ndarray:
+    """Gap rectangles (BL) of one row's obstacles (§4.2): between the table edges and the
+    obstacle edges, OBJECT_DEPTH deep, centred on the row depth."""
+    in_row = np.asarray(in_row)
     edges = np.sort(
         np.concatenate([in_row[:, 0] - in_row[:, 2] / 2, in_row[:, 0] + in_row[:, 2] / 2])
     )
     # [table_left, e1], [e2, e3], ..., [e_last, table_right] for sorted edges e1 <= e2 ...
-    starts = np.concatenate([[TABLE_LEFT], edges[1::2]])
-    ends = np.concatenate([edges[0::2], [TABLE_RIGHT]])
+    starts = np.concatenate([[left], edges[1::2]])
+    ends = np.concatenate([edges[0::2], [right]])
     gaps = np.zeros((len(starts), 4))
     gaps[:, 0] = starts
     gaps[:, 1] = row_y - OBJECT_DEPTH / 2
@@ -109,11 +116,73 @@ def make_scene(obstacles_c, names, target_xy, start) -> Scene:
             i = int(np.argmax(right[:-1] > left[1:]))
             a, b = names[3 * k + order[i]], names[3 * k + order[i + 1]]
             raise SceneError(f"obstacles overlap in row {k + 1}: {a} and {b}")
-    gaps = np.vstack([find_gaps(obstacles_c, y) for y in rows])
+    gaps = np.vstack([find_gaps(obstacles_c[obstacles_c[:, 1] == y], y) for y in rows])
     if len(gaps) != 8 or (gaps[:, 2] <= 0).any():
         raise SceneError("the rows do not give 4 gaps of positive width each")
     target_c = np.array([target_xy[0], target_xy[1], TARGET_SIZE, TARGET_SIZE])
-    return Scene(obstacles_c, tuple(names), target_c, np.asarray(start, float), rows, gaps)
+    return Scene(
+        obstacles_c,
+        tuple(names),
+        target_c,
+        np.asarray(start, float),
+        rows,
+        gaps,
+        np.repeat([0, 1], 3),
+        np.repeat([0, 1], 4),
+    )
+
+
+def planning_scene(
+    obstacles_c,
+    names,
+    target_xy,
+    start,
+    row_y=None,
+    left: float = TABLE_LEFT,
+    right: float = TABLE_RIGHT,
+) -> Scene:
+    """A two-row scene with any number of obstacles per row (none too), for the planner.
+
+    Without `row_y`, rows are found by splitting the obstacle depths at their largest jump
+    (jittered rows work) and a row's depth is the mean of its obstacles'. With `row_y`, each
+    obstacle belongs to the nearest row; a row without obstacles is one gap, edge to edge.
+    Raises SceneError if there are not two rows or obstacles of a row overlap.
+    """
+    obstacles_c = np.asarray(obstacles_c, dtype=np.float64).reshape(-1, 4)
+    if row_y is None:
+        ys = np.sort(obstacles_c[:, 1])
+        if len(ys) < 2 or np.diff(ys).max() <= 0:
+            raise SceneError("the obstacles do not form two rows (give row depths)")
+        cut = ys[int(np.argmax(np.diff(ys)))]
+        obstacle_row = (obstacles_c[:, 1] > cut).astype(int)
+        row_y = np.array([obstacles_c[obstacle_row == r, 1].mean() for r in (0, 1)])
+    else:
+        row_y = np.sort(np.asarray(row_y, dtype=np.float64))
+        if row_y.shape != (2,) or row_y[0] == row_y[1]:
+            raise SceneError(f"row depths must be two distinct values, got {row_y.tolist()}")
+        obstacle_row = np.argmin(np.abs(obstacles_c[:, 1:2] - row_y[None, :]), axis=1)
+    gaps, gap_row = [], []
+    for r in (0, 1):
+        row = obstacles_c[obstacle_row == r]
+        order = np.argsort(row[:, 0] - row[:, 2] / 2)
+        lo, hi = (row[order, 0] - row[order, 2] / 2), (row[order, 0] + row[order, 2] / 2)
+        if (hi[:-1] > lo[1:]).any():
+            raise SceneError(f"obstacles overlap in row {r + 1}")
+        row_gaps = find_gaps(row, row_y[r], left, right)
+        row_gaps = row_gaps[row_gaps[:, 2] > 0]
+        gaps.append(row_gaps)
+        gap_row += [r] * len(row_gaps)
+    target_c = np.array([target_xy[0], target_xy[1], TARGET_SIZE, TARGET_SIZE])
+    return Scene(
+        obstacles_c,
+        tuple(names),
+        target_c,
+        np.asarray(start, float),
+        row_y,
+        np.vstack(gaps),
+        np.asarray(obstacle_row),
+        np.asarray(gap_row),
+    )
 
 
 def walls_bl(names=("top", "left", "right", "bottom")) -> np.ndarray:
@@ -166,11 +235,16 @@ def direction_free(scene: Scene, index: int, test_time: bool = False) -> np.ndar
     return g.free_fractions(scene.obstacles_bl[index], occ)
 
 
+def gaps_c(scene: Scene) -> np.ndarray:
+    """Gaps as C rectangles (centre, width, depth)."""
+    return np.column_stack([g.bl_centre(scene.gaps_bl), scene.gaps_bl[:, 2:]])
+
+
 def row_elements(scene: Scene, row: int) -> np.ndarray:
-    """Elements of a row for the path classifier (§6.4): 4 gaps then 3 obstacles, C format."""
-    gaps = scene.gaps_bl[4 * row : 4 * row + 4]
-    gaps_c = np.column_stack([g.bl_centre(gaps), gaps[:, 2], gaps[:, 3]])
-    return np.vstack([gaps_c, scene.obstacles_c[3 * row : 3 * row + 3]])
+    """Elements of a row for the path classifier (§6.4): its gaps then its obstacles, C."""
+    return np.vstack(
+        [gaps_c(scene)[scene.gap_row == row], scene.obstacles_c[scene.obstacle_row == row]]
+    )
 
 
 PATH_FEATURES = ("dist", "orient", "collision", "overlap")

@@ -1,0 +1,322 @@
+"""The evaluate stage: plan the held-out participants' demos, score them, regenerate Table I.
+
+Outputs:
+    <out>/trials.parquet          per-trial decisions, D_n, E_n, s_HLP, accuracies, timing
+    <out>/participants.csv        per-participant mean s_HLP per mode (DVC plot)
+    <out>/confusion_<mode>.csv    human vs planned decision per row (DVC confusion plot)
+    <reports>/table1.json, table1.md, s_hlp_by_participant.png, confusion_<mode>.png
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import itertools
+import json
+import multiprocessing
+import os
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from pipeline import schemas
+from pipeline.atomic import atomic_dir, atomic_file
+from pipeline.core.modes import quirks
+from pipeline.errors import SourceError
+from pipeline.evaluate.planning import evaluate_fold
+from pipeline.ingest.run import progress_enabled
+from pipeline.train.splits import fold_participants
+
+PAPER = {  # Table I of the paper: mean, std over 5 folds
+    "cg_accuracy": (0.95, 0.002),
+    "co_accuracy": (0.85, 0.005),
+    "s_hlp": (0.70, 0.011),
+    "i_d": (0.79, 0.016),
+    "i_e": (0.67, 0.012),
+}
+HOW = {
+    "cg_accuracy": "mean over every gap of every test trial of (raw Cg output == human gap flag,"
+    " zeroed in object rows); [1 1] trials included (Q8)",
+    "co_accuracy": "mean over every obstacle of every test trial of (raw Co output == moved)",
+    "s_hlp": "mean over test trials of 1/4 sum_n D_n (D_n + E_n)",
+    "i_d": "(mean D_1 + mean D_2) / 2: the planned row decision (gap/object) is the human's",
+    "i_e": "(mean E_1 + mean E_2) / 2: reference: raw classifier outputs of the row equal the"
+    " ground truth (Q32); corrected: the planned element is the human's",
+}
+
+
+def aggregate(df: pd.DataFrame) -> dict:
+    """Table I metrics over a set of per-trial results."""
+    return {
+        "cg_accuracy": float(df["gap_correct"].sum() / df["gaps"].sum()),
+        "co_accuracy": float(df["object_correct"].sum() / df["objects"].sum()),
+        "s_hlp": float(df["s_hlp"].mean()),
+        "i_d": float((df["d1"].mean() + df["d2"].mean()) / 2),
+        "i_e": float((df["e1"].mean() + df["e2"].mean()) / 2),
+        "cg_accuracy_without_both_object_rows": float(
+            df.loc[df["interaction"] != "[1 1]", "gap_correct"].sum()
+            / df.loc[df["interaction"] != "[1 1]", "gaps"].sum()
+        ),
+        "trials": len(df),
+        "config_rmse_sh": _rmse(df, "sh"),
+        "config_rmse_el": _rmse(df, "el"),
+        "plan_ms_median": float(df["plan_seconds"].median() * 1e3),
+    }
+
+
+def _rmse(df, angle) -> float | None:
+    n = df["config_count"].sum()
+    return float(np.sqrt(df[f"config_sq_error_{angle}"].sum() / n)) if n else None
+
+
+def fold_metrics(df: pd.DataFrame, mode: str, folds: int) -> list[dict]:
+    """Per fold; in reference mode pooled over folds 0..k as the authors' code does (Q29)."""
+    pooled = not quirks(mode).consistent_test_features
+    out = []
+    for k in range(folds):
+        part = df[df["fold"] <= k] if pooled else df[df["fold"] == k]
+        out.append(aggregate(part))
+    return out
+
+
+def human_ceiling(demos: pd.DataFrame, trials: pd.DataFrame) -> dict:
+    """Agreement between participants on the 30 shared scenes (paper's element definition).
+
+    Pairwise: every ordered pair of participants who did the same shared scene, one's
+    choices as the 'plan' for the other. Majority: each participant against the most common
+    decision per row of the others, and the most common element among those who made it.
+    """
+    shared = trials[trials["shared_trial"] == True][["participant", "trial", "trial_name"]]  # noqa: E712
+    d = demos[demos["status"] == "segmented"].merge(shared, on=["participant", "trial"])
+    choices = defaultdict(dict)
+    for r in d.itertuples():
+        choices[r.trial_name][r.participant] = tuple(
+            (
+                getattr(r, f"row{k}_kind"),
+                getattr(r, f"row{k}_gap")
+                if getattr(r, f"row{k}_kind") == "gap"
+                else getattr(r, f"row{k}_object"),
+            )
+            for k in (1, 2)
+        )
+    pair_scores, vote_scores = [], []
+    for people in choices.values():
+        for a, b in itertools.permutations(people, 2):
+            pair_scores.append(_agree(people[a], people[b]))
+        for a in people:
+            others = [c for p, c in people.items() if p != a]
+            if not others:
+                continue
+            vote = []
+            for k in (0, 1):
+                kind = Counter(c[k][0] for c in others).most_common(1)[0][0]
+                element = Counter(c[k][1] for c in others if c[k][0] == kind).most_common(1)[0][0]
+                vote.append((kind, element))
+            vote_scores.append(_agree(people[a], tuple(vote)))
+    return {
+        "scenes": len(choices),
+        "pairs": len(pair_scores),
+        "pairwise_s_hlp": float(np.mean(pair_scores)) if pair_scores else None,
+        "majority_vote_s_hlp": float(np.mean(vote_scores)) if vote_scores else None,
+    }
+
+
+def _agree(human, other) -> float:
+    total = 0.0
+    for (hk, he), (ok, oe) in zip(human, other, strict=True):
+        dn = int(hk == ok)
+        total += dn * (dn + int(dn and he == oe))
+    return total / 4
+
+
+def run(
+    ingest_dir,
+    seg_dir,
+    models_dir,
+    out_dir,
+    reports_dir,
+    modes,
+    workers: int = 2,
+    quiet: bool = False,
+) -> dict:
+    """Evaluate every (mode, fold); write the per-trial table, Table I and plots."""
+    models_dir = Path(models_dir)
+    if not (models_dir / "splits.parquet").exists():
+        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
+    splits = pq.read_table(models_dir / "splits.parquet")
+    folds = int(max(splits.column("fold").to_pylist())) + 1
+    jobs = [
+        (str(ingest_dir), str(seg_dir), str(models_dir), m, k, fold_participants(splits, k, "test"))
+        for m in modes
+        for k in range(folds)
+    ]
+    rows: list[dict] = []
+    bar = tqdm(total=len(jobs), desc="evaluate", unit="fold", disable=not progress_enabled(quiet))
+    if workers == 1:
+        for job in jobs:
+            rows += evaluate_fold(*job)
+            bar.update()
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            for fut in cf.as_completed([pool.submit(evaluate_fold, *j) for j in jobs]):
+                rows += fut.result()
+                bar.update()
+    bar.close()
+    table = schemas.conform(
+        pa.Table.from_pylist(rows, schemas.EVAL_TRIALS).sort_by(
+            [
+                ("mode", "ascending"),
+                ("fold", "ascending"),
+                ("participant", "ascending"),
+                ("trial", "ascending"),
+            ]
+        ),
+        schemas.EVAL_TRIALS,
+        "evaluated trials",
+    )
+    df = table.to_pandas()
+    trials = pq.read_table(Path(ingest_dir) / "trials.parquet").to_pandas()
+    ref_demos = pq.read_table(Path(seg_dir) / modes[0] / "demos.parquet").to_pandas()
+    report = {
+        "folds": folds,
+        "modes": {},
+        "paper": {k: {"mean": m, "std": s} for k, (m, s) in PAPER.items()},
+        "how": HOW,
+        "human_ceiling": human_ceiling(ref_demos, trials),
+    }
+    for mode in modes:
+        per_fold = fold_metrics(df[df["mode"] == mode], mode, folds)
+        summary = {
+            k: {
+                "mean": float(np.mean([f[k] for f in per_fold])),
+                "std": float(np.std([f[k] for f in per_fold], ddof=1)) if folds > 1 else 0.0,
+            }
+            for k in PAPER
+        }
+        report["modes"][mode] = {
+            "table1": summary,
+            "per_fold": per_fold,
+            "pooling": "cumulative over folds 0..k (Q29)"
+            if not quirks(mode).consistent_test_features
+            else "per fold",
+            "all_test_trials": aggregate(df[df["mode"] == mode]),
+        }
+    with atomic_dir(out_dir) as tmp:
+        pq.write_table(table, tmp / "trials.parquet")
+        per_p = df.groupby(["mode", "participant"])["s_hlp"].mean().unstack(0)
+        per_p.to_csv(tmp / "participants.csv")
+        for mode in modes:
+            part = df[df["mode"] == mode]
+            conf = pd.DataFrame(
+                {
+                    "actual": pd.concat([part["human_row1"], part["human_row2"]]).to_numpy(),
+                    "predicted": pd.concat([part["plan_row1"], part["plan_row2"]]).to_numpy(),
+                }
+            )
+            conf.to_csv(tmp / f"confusion_{mode}.csv", index=False)
+    reports_dir = Path(reports_dir)
+    reports_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_file(reports_dir / "table1.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+    with atomic_file(reports_dir / "table1.md") as tmp:
+        tmp.write_text(table1_markdown(report))
+    _plots(df, modes, reports_dir)
+    return report
+
+
+def table1_markdown(report: dict) -> str:
+    names = {
+        "cg_accuracy": "Cg accuracy",
+        "co_accuracy": "Co accuracy",
+        "s_hlp": "s_HLP",
+        "i_d": "s_HLP: I(D_n)",
+        "i_e": "s_HLP: I(E_n)",
+    }
+    modes = list(report["modes"])
+    lines = [
+        "# Table I: HLP against the held-out participants",
+        "",
+        f"{report['folds']} folds; mean ± std over folds. Generated by `hlp evaluate`.",
+        "",
+        "| metric | paper | " + " | ".join(modes) + " | how it is computed |",
+        "|---|---|" + "---|" * len(modes) + "---|",
+    ]
+    for key, name in names.items():
+        paper = report["paper"][key]
+        cells = [
+            f"{report['modes'][m]['table1'][key]['mean']:.3f} ± "
+            f"{report['modes'][m]['table1'][key]['std']:.3f}"
+            for m in modes
+        ]
+        lines.append(
+            f"| {name} | {paper['mean']:.2f} ± {paper['std']:.3f} | "
+            + " | ".join(cells)
+            + f" | {report['how'][key]} |"
+        )
+    lines += [
+        "",
+        "Per fold (reference: pooled over folds 0..k, Q29; corrected: each fold alone):",
+        "",
+        "| mode | fold | trials | Cg | Co | s_HLP | I(D_n) | I(E_n) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for m in modes:
+        for k, f in enumerate(report["modes"][m]["per_fold"]):
+            lines.append(
+                f"| {m} | {k} | {f['trials']} | {f['cg_accuracy']:.3f} | "
+                f"{f['co_accuracy']:.3f} | {f['s_hlp']:.3f} | {f['i_d']:.3f} | "
+                f"{f['i_e']:.3f} |"
+            )
+    c = report["human_ceiling"]
+    lines += [
+        "",
+        "## Human ceiling (shared scenes, paper's element definition)",
+        "",
+        f"- scenes: {c['scenes']}, ordered participant pairs: {c['pairs']}",
+        f"- mean pairwise s_HLP between participants: {c['pairwise_s_hlp']:.3f}",
+        f"- leave-one-participant-out majority vote: {c['majority_vote_s_hlp']:.3f}",
+    ]
+    for m in modes:
+        a = report["modes"][m]["all_test_trials"]
+        lines.append(
+            f"- HLP ({m}, all test trials, this mode's E_n): s_HLP {a['s_hlp']:.3f}; "
+            f"Cg accuracy without [1 1] trials {a['cg_accuracy_without_both_object_rows']:.3f}"
+            f"; median planning time {a['plan_ms_median']:.1f} ms"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _plots(df: pd.DataFrame, modes, reports_dir: Path) -> None:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib.pyplot as plt
+
+    per_p = df.groupby(["participant", "mode"])["s_hlp"].mean().unstack()
+    ax = per_p.plot.bar(figsize=(10, 4), ylim=(0, 1), ylabel="mean s_HLP", rot=90)
+    ax.set_title("s_HLP per held-out participant")
+    plt.tight_layout()
+    plt.savefig(reports_dir / "s_hlp_by_participant.png", dpi=100)
+    plt.close()
+    for mode in modes:
+        part = df[df["mode"] == mode]
+        actual = np.concatenate([part["human_row1"], part["human_row2"]])
+        pred = np.concatenate([part["plan_row1"], part["plan_row2"]])
+        kinds = ["gap", "object"]
+        m = np.array([[np.sum((actual == a) & (pred == p)) for p in kinds] for a in kinds])
+        fig, ax = plt.subplots(figsize=(4, 4))
+        ax.imshow(m, cmap="Blues")
+        for i in range(2):
+            for j in range(2):
+                ax.text(j, i, str(m[i, j]), ha="center", va="center")
+        ax.set_xticks([0, 1], kinds)
+        ax.set_yticks([0, 1], kinds)
+        ax.set_xlabel("planned")
+        ax.set_ylabel("human")
+        ax.set_title(f"row decisions ({mode})")
+        plt.tight_layout()
+        plt.savefig(reports_dir / f"confusion_{mode}.png", dpi=100)
+        plt.close(fig)

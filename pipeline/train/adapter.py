@@ -1,0 +1,41 @@
+"""The trained scikit-learn models of one mode and fold, as the planner's `Models`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.train import learners as L
+from pipeline.train import store
+from pipeline.train.run import MODELS
+
+
+class TrainedModels:
+    """Loads the six model files of a fold folder and answers the planner's questions."""
+
+    def __init__(self, folder: str | Path):
+        folder = Path(folder)
+        self.folder = folder
+        self._m = {name: store.load(folder / f"{name}.skops") for name in MODELS}
+
+    def _binary(self, name: str, features: np.ndarray):
+        model = self._m[name]
+        return model.predict(features).astype(int), model.decision_function(features)
+
+    def gaps(self, features):
+        return self._binary("gap", features)
+
+    def objects(self, features):
+        return self._binary("object", features)
+
+    def paths(self, features):
+        return self._binary("segment", features)
+
+    def direction(self, free, hand_dir, target_dir) -> str:
+        x = np.hstack([free, L.one_hot([hand_dir])[0], L.one_hot([target_dir])[0]])
+        return str(self._m["direction"].predict(x[None, :])[0])
+
+    def arm(self, config, dist, direction) -> np.ndarray:
+        x = np.hstack([config, dist, L.one_hot([direction])[0]])[None, :]
+        return np.array([self._m["arm_sh"].predict(x)[0], self._m["arm_el"].predict(x)[0]])
