@@ -70,6 +70,10 @@ def _train(args: argparse.Namespace) -> int:
     modes = SegmentParams.from_dict(load_section(args.params, "segment")).modes
     t0 = time.perf_counter()
     report = run(params, args.inp, args.out, modes, quiet=args.quiet)
+    if args.rrd:
+        from pipeline.train.run import save_recording
+
+        save_recording(args.rrd, args.out, args.inp, modes)
     for mode, folds in report["modes"].items():
         for fold, learners in folds.items():
             v = {
@@ -78,6 +82,44 @@ def _train(args: argparse.Namespace) -> int:
             }
             print(f"train [{mode} {fold}]: validation {json.dumps(v)}", file=sys.stderr)
     print(f"train: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from pipeline.evaluate.run import run
+
+    modes = SegmentParams.from_dict(load_section(args.params, "segment")).modes
+    workers = args.workers or TrainParams.from_dict(load_section(args.params, "train")).workers
+    t0 = time.perf_counter()
+    report = run(
+        args.ingest,
+        args.segmented,
+        args.models,
+        args.out,
+        args.reports,
+        modes,
+        workers=workers,
+        quiet=args.quiet,
+    )
+    if args.rrd:
+        from pipeline.evaluate.view import save_recording
+
+        save_recording(args.rrd, args.ingest, args.segmented, args.models, modes[0], 4)
+    for mode, r in report["modes"].items():
+        t = r["table1"]
+        print(
+            f"evaluate [{mode}]: "
+            + ", ".join(f"{k} {v['mean']:.3f}±{v['std']:.3f}" for k, v in t.items()),
+            file=sys.stderr,
+        )
+    print(f"evaluate: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from pipeline.evaluate.scene_file import plan_scene_file
+
+    print(json.dumps(plan_scene_file(args.scene, args.models, args.mode), indent=2))
     return 0
 
 
@@ -121,10 +163,29 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="segment examples -> the five learners per mode and fold")
     p.add_argument("--in", dest="inp", required=True, help="segment output folder")
     p.add_argument("--out", required=True, help="models folder (replaced atomically)")
+    p.add_argument("--rrd", default=None, help="write logs/train.rrd (scores, features)")
     p.add_argument("--params", default="params.yaml", help="params file (sections train, segment)")
     p.add_argument("--workers", type=int, default=None, help="override train.workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
+
+    p = sub.add_parser("evaluate", help="plan held-out participants' demos, Table I")
+    p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
+    p.add_argument("--segmented", default="data/segmented", help="segment output folder")
+    p.add_argument("--models", default="models", help="train output folder")
+    p.add_argument("--out", default="data/evaluated", help="per-trial results folder")
+    p.add_argument("--reports", default="reports", help="where table1.json/.md and plots go")
+    p.add_argument("--rrd", default=None, help="write logs/evaluate.rrd (4 test trials)")
+    p.add_argument("--params", default="params.yaml", help="params file")
+    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser("plan", help="print the HLP plan of one scene (JSON) as JSON")
+    p.add_argument("scene", help="scene file, see docs/scene-format.md")
+    p.add_argument("--models", default="models/reference/fold_0", help="a fold's model folder")
+    p.add_argument("--mode", default="reference", help="reference | corrected")
+    p.set_defaults(func=_plan)
 
     p = sub.add_parser("view", help="open (or --save) a rerun recording of one segmented demo")
     p.add_argument("participant", help="e.g. sub_01")

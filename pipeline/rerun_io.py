@@ -360,3 +360,210 @@ def summarize(path: str | Path) -> dict[str, dict]:
             "columns": split(m["cols"]),
         }
     return out
+
+
+# ---- train: what the learners learned -------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerScores:
+    """Validation scores of one learner's Monte-Carlo splits in one mode and fold."""
+
+    mode: str
+    learner: str
+    fold: int
+    scores: list[dict]  # per split: metric -> value
+    chosen: int
+
+
+@dataclasses.dataclass(frozen=True)
+class FeatureHistogram:
+    """A feature's distribution per class: shared bin edges and counts per class."""
+
+    mode: str
+    learner: str
+    feature: str
+    edges: np.ndarray
+    counts: dict[str, np.ndarray]
+
+
+def save_training(
+    path: str | Path, scores: list[LearnerScores], histograms: list[FeatureHistogram]
+) -> None:
+    """logs/train.rrd: validation scores per split (timeline `mc_split`, the chosen split
+    marked) and per-class feature histograms (bar charts over the bin centres)."""
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        rec = _recording(path)
+        rec.save(
+            tmp,
+            default_blueprint=rrb.Blueprint(
+                rrb.Tabs(
+                    rrb.TimeSeriesView(origin="train", name="validation scores"),
+                    rrb.BarChartView(origin="features", name="feature distributions"),
+                ),
+                collapse_panels=False,
+            ),
+        )
+        for s in scores:
+            root = f"train/{s.mode}/{s.learner}/fold_{s.fold}"
+            metrics = [k for k, v in s.scores[0].items() if isinstance(v, float)]
+            for metric in metrics:
+                values = np.array([split[metric] for split in s.scores], dtype=np.float64)
+                rec.send_columns(
+                    f"{root}/{metric}",
+                    indexes=[rr.TimeColumn("mc_split", sequence=np.arange(len(values)))],
+                    columns=rr.Scalars.columns(scalars=values),
+                )
+            rec.log(
+                f"{root}/chosen",
+                rr.TextDocument(
+                    f"chosen split {s.chosen}: "
+                    + ", ".join(f"{k} {s.scores[s.chosen][k]:.4f}" for k in metrics)
+                ),
+                static=True,
+            )
+        for h in histograms:
+            centres = (h.edges[:-1] + h.edges[1:]) / 2
+            for label, counts in h.counts.items():
+                rec.log(
+                    f"features/{h.mode}/{h.learner}/{h.feature}/class_{label}",
+                    rr.BarChart(counts.astype(np.float64), abscissa=centres),
+                    static=True,
+                )
+        rec.flush()
+        rec.disconnect()
+
+
+# ---- evaluate: the human beside the plan ----------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanView:
+    """One test trial: the scene, the human's path and keypoints, the plan and its arm.
+
+    Planar (x, z) [m] in the dataset's frame; drawn in 2D with z up.
+    """
+
+    name: str
+    obstacles_c: np.ndarray
+    obstacle_labels: list[str]
+    gaps_bl: np.ndarray
+    target_c: np.ndarray
+    hand_path: np.ndarray
+    human_keypoints: np.ndarray
+    human_labels: list[str]
+    plan_keypoints: np.ndarray
+    plan_labels: list[str]
+    plan_arms: np.ndarray  # (steps, 4, 2): neck, shoulder, elbow, hand per step
+    text: str
+
+
+def save_plans(path: str | Path, views: list[PlanView]) -> None:
+    """logs/evaluate.rrd: per trial, the human's path and keypoints beside the planned
+    keypoints and the estimated arm per step (timeline `plan_step`), decisions as text."""
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        rec = _recording(path)
+        rec.save(
+            tmp,
+            default_blueprint=rrb.Blueprint(
+                rrb.Tabs(
+                    *[
+                        rrb.Horizontal(
+                            rrb.Spatial2DView(origin=f"plans/{v.name}/scene", name=v.name),
+                            rrb.TextDocumentView(origin=f"plans/{v.name}/decisions"),
+                            column_shares=[3, 1],
+                            name=v.name,
+                        )
+                        for v in views
+                    ]
+                ),
+                collapse_panels=False,
+            ),
+        )
+        for v in views:
+            _log_plan(rec, v)
+        rec.flush()
+        rec.disconnect()
+
+
+def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
+    root = f"plans/{v.name}/scene"
+    table = np.array([[-0.37, -0.35], [0.37, -0.35], [0.37, 0.25], [-0.37, 0.25], [-0.37, -0.35]])
+    rec.log(f"{root}/table", rr.LineStrips2D([table], colors=[COLORS["table"]]), static=True)
+    bl = v.obstacles_c[:, :2] - v.obstacles_c[:, 2:] / 2
+    rec.log(
+        f"{root}/obstacles",
+        rr.Boxes2D(
+            mins=bl,
+            sizes=v.obstacles_c[:, 2:],
+            labels=v.obstacle_labels,
+            colors=[COLORS["obstacle"]] * len(bl),
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/gaps",
+        rr.Boxes2D(
+            mins=v.gaps_bl[:, :2],
+            sizes=v.gaps_bl[:, 2:],
+            labels=[f"gap {k + 1}" for k in range(len(v.gaps_bl))],
+            colors=[COLORS["gap"]] * len(v.gaps_bl),
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/target",
+        rr.Boxes2D(
+            centers=[v.target_c[:2]],
+            sizes=[v.target_c[2:]],
+            colors=[COLORS["target"]],
+            labels=["Target"],
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/human/path",
+        rr.LineStrips2D([v.hand_path], colors=[COLORS["hand_path"]]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/human/keypoints",
+        rr.Points2D(
+            v.human_keypoints,
+            labels=v.human_labels,
+            colors=[COLORS["hand_path"]] * len(v.human_labels),
+            radii=0.008,
+        ),
+        static=True,
+    )
+    start = v.hand_path[:1]
+    rec.log(
+        f"{root}/plan/keypoints",
+        rr.LineStrips2D([np.vstack([start, v.plan_keypoints])], colors=[COLORS["keypoint"]]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/plan/labels",
+        rr.Points2D(
+            v.plan_keypoints,
+            labels=v.plan_labels,
+            colors=[COLORS["keypoint"]] * len(v.plan_labels),
+            radii=0.008,
+        ),
+        static=True,
+    )
+    steps = np.arange(len(v.plan_arms))
+    rec.send_columns(
+        f"{root}/plan/arm",
+        indexes=[rr.TimeColumn("plan_step", sequence=steps)],
+        columns=rr.LineStrips2D.columns(
+            strips=list(v.plan_arms), colors=np.tile(COLORS["arm"], (len(steps), 1))
+        ),
+    )
+    rec.log(
+        f"plans/{v.name}/decisions",
+        rr.TextDocument(v.text, media_type="text/markdown"),
+        static=True,
+    )

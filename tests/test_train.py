@@ -1,0 +1,146 @@
+"""Training pieces: split invariants, balancing weights, model selection, save and load."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.train import learners as L
+from pipeline.train import sampling, store
+from pipeline.train.splits import fold_participants, make_splits
+
+PEOPLE = [
+    f"sub_{i:02d}"
+    for i in (
+        1,
+        2,
+        3,
+        4,
+        6,
+        7,
+        8,
+        9,
+        11,
+        12,
+        13,
+        14,
+        15,
+        16,
+        17,
+        18,
+        19,
+        20,
+        21,
+        22,
+        23,
+        24,
+        25,
+        26,
+    )
+]
+
+
+@pytest.mark.parametrize("protocol", ["paper", "groupkfold"])
+def test_split_invariants(protocol):
+    splits = make_splits(PEOPLE, protocol, 5, 19, np.random.default_rng(1))
+    tests = []
+    for k in range(5):
+        train, test = fold_participants(splits, k, "train"), fold_participants(splits, k, "test")
+        assert not set(train) & set(test)
+        assert sorted(train + test) == PEOPLE
+        tests.append(frozenset(test))
+    if protocol == "paper":
+        assert all(len(t) == 5 for t in tests) and len(set(tests)) == 5
+    else:  # disjoint, covering everyone once
+        assert sorted(p for t in tests for p in t) == PEOPLE
+
+
+def test_splits_are_seeded():
+    a = make_splits(PEOPLE, "paper", 5, 19, np.random.default_rng(1))
+    b = make_splits(PEOPLE, "paper", 5, 19, np.random.default_rng(1))
+    c = make_splits(PEOPLE, "paper", 5, 19, np.random.default_rng(2))
+    assert a.equals(b) and not a.equals(c)
+
+
+def test_oversampling_balances_with_floor_copies_plus_a_random_remainder():
+    y = np.array([0] * 10 + [1] * 3)
+    counts = sampling.oversample_counts(y, np.random.default_rng(0))
+    assert counts[y == 0].tolist() == [1] * 10
+    assert counts[y == 1].sum() == 10 and set(counts[y == 1].tolist()) == {3, 4}
+
+
+def test_leaky_split_keeps_copies_on_both_sides_and_clean_split_does_not():
+    y = np.array([0] * 100 + [1] * 10)
+    rng = np.random.default_rng(0)
+    w_train, w_val = sampling.mc_split(y, sampling.oversample_counts(y, rng), rng)
+    assert w_train.sum() == 160 and w_val.sum() == 40  # 80/20 of the 200 balanced entries
+    assert ((w_train > 0) & (w_val > 0))[y == 1].any()  # duplicates straddle (Q26)
+    w_train, w_val = sampling.clean_split(y, rng)
+    assert not ((w_train > 0) & (w_val > 0)).any()
+    assert w_train[y == 1].sum() == w_train[y == 0].sum() == 80
+
+
+def test_subsample_keeps_the_class_balance():
+    y = np.array([0] * 1000 + [1] * 50)
+    w = sampling.oversample_counts(y, np.random.default_rng(0)).astype(float)
+    capped = sampling.subsample(w, y, 400, np.random.default_rng(0))
+    assert capped.sum() == 400 and capped[y == 1].sum() == capped[y == 0].sum() == 200
+
+
+def test_best_model_selection():
+    # Intersection of the top 3 by total, positive, negative accuracy.
+    assert (
+        L.select_best(
+            [0.9, 0.8, 0.7, 0.6, 0.5], [0.9, 0.8, 0.7, 0.6, 0.5], [0.9, 0.8, 0.7, 0.6, 0.5]
+        )
+        == 0
+    )
+    assert (
+        L.select_best(
+            [0.9, 0.8, 0.85, 0.6, 0.5], [0.1, 0.8, 0.7, 0.9, 0.95], [0.1, 0.8, 0.7, 0.9, 0.95]
+        )
+        == 1
+    )
+    assert (
+        L.select_best(
+            [0.9, 0.8, 0.85, 0.6, 0.5], [0.1, 0.2, 0.3, 0.9, 0.95], [0.9, 0.8, 0.7, 0.1, 0.2]
+        )
+        == 2
+    )
+    # Empty intersection ({0,1,2} by total, {2,3,4} by positive, {0,1,3} by negative): best total.
+    assert (
+        L.select_best(
+            [0.9, 0.8, 0.7, 0.1, 0.2], [0.1, 0.2, 0.7, 0.8, 0.9], [0.9, 0.8, 0.1, 0.7, 0.2]
+        )
+        == 0
+    )
+
+
+def test_weights_equal_duplicated_rows():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(60, 2))
+    y = (x[:, 0] + 0.3 * rng.normal(size=60) > 0).astype(int)
+    w = rng.integers(1, 4, 60).astype(float)
+    weighted = L.fit_weighted(L.binary_svm(), x, y, w)
+    dup = L.binary_svm().fit(np.repeat(x, w.astype(int), axis=0), np.repeat(y, w.astype(int)))
+    grid = rng.normal(size=(200, 2))
+    # The same optimum, up to the solver's stopping tolerance (1e-3 on the dual gradient).
+    np.testing.assert_allclose(
+        weighted.decision_function(grid), dup.decision_function(grid), atol=2e-3
+    )
+    assert (weighted.predict(grid) == dup.predict(grid)).mean() > 0.99
+
+
+def test_save_load_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(80, 3))
+    y = (x[:, 0] > 0).astype(int)
+    svm = L.binary_svm().fit(x, y)
+    gp = L.SubsetGPR(active_set=40, random_state=0).fit(x, x[:, 1] * 2)
+    for name, model in (("svm", svm), ("gp", gp)):
+        path = tmp_path / f"{name}.skops"
+        store.save(model, path, {"learner": name})
+        loaded = store.load(path)
+        np.testing.assert_array_equal(loaded.predict(x), model.predict(x))
+        card = store.card(path)
+        assert card["learner"] == name and "scikit-learn" in card["versions"]
