@@ -45,7 +45,7 @@ stages:
       - data/segmented/report.json:
           cache: false
   train:
-    cmd: hlp train --in data/segmented --out models --quiet
+    cmd: hlp train --in data/segmented --out models --rrd logs/train.rrd --quiet
     deps:
       - data/segmented/reference
       - data/segmented/corrected
@@ -56,3 +56,39 @@ stages:
       - segment.modes
     outs:
       - models
+      - logs/train.rrd
+  evaluate:
+    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --out data/evaluated --reports reports --rrd logs/evaluate.rrd --quiet
+    deps:
+      - data/ingested/trials.parquet
+      - data/segmented/reference
+      - data/segmented/corrected
+      - models
+      - pipeline/core
+      - pipeline/evaluate
+      - pipeline/train/adapter.py
+    params:
+      - segment.modes
+    outs:
+      - data/evaluated
+      - logs/evaluate.rrd
+      - reports/s_hlp_by_participant.png:
+          cache: false
+      - reports/confusion_reference.png:
+          cache: false
+      - reports/confusion_corrected.png:
+          cache: false
+      - reports/table1.md:
+          cache: false
+    metrics:
+      - reports/table1.json:
+          cache: false
+    plots:
+      - data/evaluated/confusion_reference.csv:
+          template: confusion
+          x: actual
+          y: predicted
+      - data/evaluated/confusion_corrected.csv:
+          template: confusion
+          x: actual
+          y: predicted

@@ -144,3 +144,18 @@ def test_save_load_round_trip(tmp_path):
         np.testing.assert_array_equal(loaded.predict(x), model.predict(x))
         card = store.card(path)
         assert card["learner"] == name and "scikit-learn" in card["versions"]
+
+
+def test_gp_prediction_is_sklearns_posterior_mean():
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(300, 4))
+    y = np.sin(x[:, 0]) + 0.1 * rng.normal(size=300)
+    model = L.SubsetGPR(active_set=100, random_state=0).fit(x, y)
+    reference = GaussianProcessRegressor(model.kernel_, optimizer=None).fit(x, y - model.offset_)
+    grid = rng.normal(size=(50, 4))
+    np.testing.assert_allclose(
+        model.predict(grid), reference.predict(grid) + model.offset_, atol=1e-10
+    )
+    assert np.sqrt(np.mean((model.predict(x) - y) ** 2)) < 0.2

@@ -198,13 +198,22 @@ class SubsetGPR(RegressorMixin, BaseEstimator):
         subset = rng.choice(len(y), min(self.active_set, len(y)), replace=False)
         search = GaussianProcessRegressor(kernel, normalize_y=False, n_restarts_optimizer=0)
         search.fit(x[subset], y[subset] - self.offset_)
-        self.gp_ = GaussianProcessRegressor(search.kernel_, optimizer=None, normalize_y=False)
-        self.gp_.fit(x, y - self.offset_)
+        gp = GaussianProcessRegressor(search.kernel_, optimizer=None, normalize_y=False)
+        gp.fit(x, y - self.offset_)
         self.kernel_ = search.kernel_
+        # The posterior mean is constant * exp(-|x - X|^2 / (2 l^2)) @ alpha + offset (the
+        # white-noise term does not covary with new points); kept as arrays so that a
+        # prediction is one matrix product.
+        self.x_train_ = gp.X_train_
+        self.alpha_ = gp.alpha_.ravel()
+        self.constant_ = float(search.kernel_.k1.k1.constant_value)
+        self.length_ = float(search.kernel_.k1.k2.length_scale)
         return self
 
     def predict(self, x):
-        return self.gp_.predict(np.asarray(x, float)) + self.offset_
+        x = np.atleast_2d(np.asarray(x, float))
+        d2 = ((x[:, None, :] - self.x_train_[None, :, :]) ** 2).sum(axis=2)
+        return self.constant_ * np.exp(-0.5 * d2 / self.length_**2) @ self.alpha_ + self.offset_
 
 
 def train_arm(x, y, rng, n_splits: int = 5, active_set: int = 1000):
