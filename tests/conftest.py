@@ -115,3 +115,18 @@ def full_segment(full_ingest, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("full_segment") / "segmented"
     run(SegmentParams(workers=2), full_ingest, out, quiet=True)
     return out
+
+
+SMALL_TRAIN = dict(train_participants=4, folds=2, mc_splits=2, segment_max_rows=3000,
+                   gp_active_set=200, workers=2)
+
+
+@pytest.fixture(scope="session")
+def sample_models(sample_segment, tmp_path_factory) -> Path:
+    """Models trained on the sample (5 participants, 4/1 splits, 2 folds, small caps)."""
+    from pipeline.params import TrainParams
+    from pipeline.train.run import run
+
+    out = tmp_path_factory.mktemp("models") / "models"
+    run(TrainParams(**SMALL_TRAIN), sample_segment, out, ("reference", "corrected"), quiet=True)
+    return out
