@@ -84,11 +84,18 @@ stages:
       - reports/table1.json:
           cache: false
     plots:
-      - data/evaluated/confusion_reference.csv:
+      - reports/confusion_reference.csv:
+          cache: false
           template: confusion
           x: actual
           y: predicted
-      - data/evaluated/confusion_corrected.csv:
+      - reports/confusion_corrected.csv:
+          cache: false
           template: confusion
           x: actual
           y: predicted
+      - reports/s_hlp_by_participant.csv:
+          cache: false
+          template: bar_horizontal
+          x: reference
+          y: participant

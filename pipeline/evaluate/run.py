@@ -1,10 +1,10 @@
 """The evaluate stage: plan the held-out participants' demos, score them, regenerate Table I.
 
 Outputs:
-    <out>/trials.parquet          per-trial decisions, D_n, E_n, s_HLP, accuracies, timing
-    <out>/participants.csv        per-participant mean s_HLP per mode (DVC plot)
-    <out>/confusion_<mode>.csv    human vs planned decision per row (DVC confusion plot)
-    <reports>/table1.json, table1.md, s_hlp_by_participant.png, confusion_<mode>.png
+    <out>/trials.parquet                per-trial decisions, D_n, E_n, s_HLP, accuracies, timing
+    <reports>/table1.json, table1.md    Table I, both modes, the paper's values beside them
+    <reports>/s_hlp_by_participant.csv/.png   mean s_HLP per held-out participant and mode
+    <reports>/confusion_<mode>.csv/.png       human vs planned decision per row (DVC plot)
 """
 
 from __future__ import annotations
