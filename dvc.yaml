@@ -51,6 +51,7 @@ stages:
       - data/segmented/corrected
       - pipeline/train
       - pipeline/core/modes.py
+      - pipeline/rerun_io.py
     params:
       - train
       - segment.modes
@@ -67,6 +68,7 @@ stages:
       - pipeline/core
       - pipeline/evaluate
       - pipeline/train/adapter.py
+      - pipeline/rerun_io.py
     params:
       - segment.modes
     outs:

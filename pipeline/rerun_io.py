@@ -488,50 +488,53 @@ def save_plans(path: str | Path, views: list[PlanView]) -> None:
         rec.disconnect()
 
 
+def _flip(xz: np.ndarray) -> np.ndarray:
+    """Planar (x, z) -> 2D view coordinates (rerun's 2D y points down, so z is negated)."""
+    return np.asarray(xz, dtype=np.float64) * np.array([1.0, -1.0])
+
+
+def _boxes(rects_c: np.ndarray, **kwargs) -> rr.Boxes2D:
+    rects_c = np.asarray(rects_c, dtype=np.float64).reshape(-1, 4)
+    return rr.Boxes2D(centers=_flip(rects_c[:, :2]), sizes=rects_c[:, 2:], **kwargs)
+
+
 def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
     root = f"plans/{v.name}/scene"
     table = np.array([[-0.37, -0.35], [0.37, -0.35], [0.37, 0.25], [-0.37, 0.25], [-0.37, -0.35]])
-    rec.log(f"{root}/table", rr.LineStrips2D([table], colors=[COLORS["table"]]), static=True)
-    bl = v.obstacles_c[:, :2] - v.obstacles_c[:, 2:] / 2
+    rec.log(f"{root}/table", rr.LineStrips2D([_flip(table)], colors=[COLORS["table"]]), static=True)
     rec.log(
         f"{root}/obstacles",
-        rr.Boxes2D(
-            mins=bl,
-            sizes=v.obstacles_c[:, 2:],
+        _boxes(
+            v.obstacles_c,
             labels=v.obstacle_labels,
-            colors=[COLORS["obstacle"]] * len(bl),
+            colors=[COLORS["obstacle"]] * len(v.obstacles_c),
         ),
         static=True,
     )
+    gaps_c = np.column_stack([v.gaps_bl[:, :2] + v.gaps_bl[:, 2:] / 2, v.gaps_bl[:, 2:]])
     rec.log(
         f"{root}/gaps",
-        rr.Boxes2D(
-            mins=v.gaps_bl[:, :2],
-            sizes=v.gaps_bl[:, 2:],
-            labels=[f"gap {k + 1}" for k in range(len(v.gaps_bl))],
-            colors=[COLORS["gap"]] * len(v.gaps_bl),
+        _boxes(
+            gaps_c,
+            labels=[f"gap {k + 1}" for k in range(len(gaps_c))],
+            colors=[COLORS["gap"]] * len(gaps_c),
         ),
         static=True,
     )
     rec.log(
         f"{root}/target",
-        rr.Boxes2D(
-            centers=[v.target_c[:2]],
-            sizes=[v.target_c[2:]],
-            colors=[COLORS["target"]],
-            labels=["Target"],
-        ),
+        _boxes(v.target_c, colors=[COLORS["target"]], labels=["Target"]),
         static=True,
     )
     rec.log(
         f"{root}/human/path",
-        rr.LineStrips2D([v.hand_path], colors=[COLORS["hand_path"]]),
+        rr.LineStrips2D([_flip(v.hand_path)], colors=[COLORS["hand_path"]]),
         static=True,
     )
     rec.log(
         f"{root}/human/keypoints",
         rr.Points2D(
-            v.human_keypoints,
+            _flip(v.human_keypoints),
             labels=v.human_labels,
             colors=[COLORS["hand_path"]] * len(v.human_labels),
             radii=0.008,
@@ -541,13 +544,13 @@ def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
     start = v.hand_path[:1]
     rec.log(
         f"{root}/plan/keypoints",
-        rr.LineStrips2D([np.vstack([start, v.plan_keypoints])], colors=[COLORS["keypoint"]]),
+        rr.LineStrips2D([_flip(np.vstack([start, v.plan_keypoints]))], colors=[COLORS["keypoint"]]),
         static=True,
     )
     rec.log(
         f"{root}/plan/labels",
         rr.Points2D(
-            v.plan_keypoints,
+            _flip(v.plan_keypoints),
             labels=v.plan_labels,
             colors=[COLORS["keypoint"]] * len(v.plan_labels),
             radii=0.008,
@@ -559,7 +562,7 @@ def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
         f"{root}/plan/arm",
         indexes=[rr.TimeColumn("plan_step", sequence=steps)],
         columns=rr.LineStrips2D.columns(
-            strips=list(v.plan_arms), colors=np.tile(COLORS["arm"], (len(steps), 1))
+            strips=[_flip(a) for a in v.plan_arms], colors=np.tile(COLORS["arm"], (len(steps), 1))
         ),
     )
     rec.log(

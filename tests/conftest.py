@@ -117,8 +117,9 @@ def full_segment(full_ingest, tmp_path_factory) -> Path:
     return out
 
 
-SMALL_TRAIN = dict(train_participants=4, folds=2, mc_splits=2, segment_max_rows=3000,
-                   gp_active_set=200, workers=2)
+SMALL_TRAIN = dict(
+    train_participants=4, folds=2, mc_splits=2, segment_max_rows=3000, gp_active_set=200, workers=2
+)
 
 
 @pytest.fixture(scope="session")

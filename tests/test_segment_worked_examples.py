@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.core import arm
+from pipeline.core import arm, planner
 from pipeline.core import examples as ex
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
@@ -279,10 +279,23 @@ def test_t012_forward_kinematics(t012):
         {"neck": (0.0300, -0.3425), "shoulder": (0.2048, -0.3425), "elbow": (0.1938, -0.1680)},
         {"neck": (-0.0270, -0.2116), "shoulder": (0.1478, -0.2116), "elbow": (0.1044, -0.0422)},
     ]
+    old = {
+        "neck": np.array([0.02199, -0.5909]),
+        "shoulder": np.array([0.1726, -0.5909]),
+        "elbow": np.array([0.1298, -0.4465]),
+        "hand": scene.start,
+    }
+    occluders = ts.path_occluders(scene, walls_as_bl=False)  # 6 objects + 3 walls as C (Q24)
+    sweeps = []
     for hand, kp, exp in zip(hands, seg.keypoints[1:], expected, strict=True):
         joints = arm.forward_kinematics(hand, kp.config, lengths)
         for name, xy in exp.items():
             close(joints[name], xy)
+        sweeps.append((old, joints, np.ones(len(occluders), bool)))
+        old = joints
+    per_segment = [planner.arm_collision([s], occluders, REF) for s in sweeps]
+    close(per_segment, [0.00437, 0, 0])
+    assert planner.arm_collision(sweeps, occluders, REF) == pytest.approx(0.0043685, abs=1e-7)
     # FK with the per-sample link lengths reproduces the measured elbow and shoulder.
     inp = demo.inp
     for t in (0, 127, 165):

@@ -29,8 +29,16 @@ def test_models_and_cards(sample_models):
 
 
 def test_evaluate_writes_table1(sample_ingest, sample_segment, sample_models, tmp_path):
-    report = evaluate(sample_ingest, sample_segment, sample_models, tmp_path / "evaluated",
-                      tmp_path / "reports", ("reference", "corrected"), workers=2, quiet=True)
+    report = evaluate(
+        sample_ingest,
+        sample_segment,
+        sample_models,
+        tmp_path / "evaluated",
+        tmp_path / "reports",
+        ("reference", "corrected"),
+        workers=2,
+        quiet=True,
+    )
     table = pq.read_table(tmp_path / "evaluated" / "trials.parquet")
     schemas.validate(table, schemas.EVAL_TRIALS, "evaluated trials")
     s = set(table.column("s_hlp").to_pylist())
@@ -40,7 +48,9 @@ def test_evaluate_writes_table1(sample_ingest, sample_segment, sample_models, tm
         assert set(t1) == {"cg_accuracy", "co_accuracy", "s_hlp", "i_d", "i_e"}
         assert 0 <= t1["s_hlp"]["mean"] <= 1
     assert json.loads((tmp_path / "reports" / "table1.json").read_text())["paper"]["s_hlp"] == {
-        "mean": 0.70, "std": 0.011}
+        "mean": 0.70,
+        "std": 0.011,
+    }
     md = (tmp_path / "reports" / "table1.md").read_text()
     assert "| s_HLP | 0.70 ± 0.011 |" in md and "Human ceiling" in md
     for png in ("s_hlp_by_participant.png", "confusion_reference.png"):
@@ -48,15 +58,17 @@ def test_evaluate_writes_table1(sample_ingest, sample_segment, sample_models, tm
 
 
 def test_recordings_read_back(sample_ingest, sample_segment, sample_models, tmp_path):
-    save_recording(tmp_path / "train.rrd", sample_models, sample_segment,
-                   ("reference", "corrected"))
+    save_recording(
+        tmp_path / "train.rrd", sample_models, sample_segment, ("reference", "corrected")
+    )
     summary = rerun_io.summarize(tmp_path / "train.rrd")
     assert summary["train/reference/gap/fold_0/total"]["rows"] == 2
     assert "features/reference/segment/collision/class_1" in summary
     from pipeline.evaluate.view import save_recording as save_plans
 
-    names = save_plans(tmp_path / "evaluate.rrd", sample_ingest, sample_segment,
-                       sample_models, "reference", 2)
+    names = save_plans(
+        tmp_path / "evaluate.rrd", sample_ingest, sample_segment, sample_models, "reference", 2
+    )
     summary = rerun_io.summarize(tmp_path / "evaluate.rrd")
     assert len(names) == 2
     root = f"plans/{names[0]}/scene"
@@ -65,13 +77,17 @@ def test_recordings_read_back(sample_ingest, sample_segment, sample_models, tmp_
 
 
 def test_plan_command_prints_a_plan(sample_models, tmp_path, capsys):
-    scene = {"obstacles": [
-        {"name": "Short", "x": -0.2675, "z": -0.105, "width": 0.05, "depth": 0.05},
-        {"name": "Long", "x": -0.0775, "z": -0.105, "width": 0.15, "depth": 0.05},
-        {"name": "Med", "x": 0.2025, "z": -0.105, "width": 0.10, "depth": 0.05},
-        {"name": "Long-1", "x": -0.0575, "z": 0.055, "width": 0.15, "depth": 0.05},
-        {"name": "Short-1", "x": 0.1525, "z": 0.055, "width": 0.05, "depth": 0.05}],
-        "target": {"x": 0.0, "z": 0.175}, "start": {"x": 0.0, "z": -0.25}}
+    scene = {
+        "obstacles": [
+            {"name": "Short", "x": -0.2675, "z": -0.105, "width": 0.05, "depth": 0.05},
+            {"name": "Long", "x": -0.0775, "z": -0.105, "width": 0.15, "depth": 0.05},
+            {"name": "Med", "x": 0.2025, "z": -0.105, "width": 0.10, "depth": 0.05},
+            {"name": "Long-1", "x": -0.0575, "z": 0.055, "width": 0.15, "depth": 0.05},
+            {"name": "Short-1", "x": 0.1525, "z": 0.055, "width": 0.05, "depth": 0.05},
+        ],
+        "target": {"x": 0.0, "z": 0.175},
+        "start": {"x": 0.0, "z": -0.25},
+    }
     path = tmp_path / "scene.json"
     path.write_text(json.dumps(scene))
     assert main(["plan", str(path), "--models", str(sample_models / "reference" / "fold_0")]) == 0
@@ -83,10 +99,13 @@ def test_plan_command_prints_a_plan(sample_models, tmp_path, capsys):
     assert "missing field 'target'" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("args, words", [
-    (["train", "--in", "nowhere", "--out", "x"], "has no reference examples"),
-    (["evaluate", "--models", "nowhere"], "holds no splits.parquet"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["train", "--in", "nowhere", "--out", "x"], "has no reference examples"),
+        (["evaluate", "--models", "nowhere"], "holds no splits.parquet"),
+    ],
+)
 def test_missing_inputs_exit_with_one_line(tmp_path, capsys, args, words):
     assert main(args) == 2
     assert words in capsys.readouterr().err

@@ -25,6 +25,7 @@ class Quirks:
     clean_validation: bool  # Q26: split the unique rows before oversampling the training part
     consistent_test_features: bool  # Q40, Q11: test-time Cc/Cd features computed as in training
     mean_sweep_direction: bool  # Q9: sweep a link along its ends' mean motion, not the min angle
+    paper_metric: bool  # Q32, Q29: E_n as the paper defines it, metrics per fold (not pooled)
 
 
 MODES: dict[str, Quirks] = {

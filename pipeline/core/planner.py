@@ -209,11 +209,16 @@ def _arm_along(
     quirks: Quirks,
     with_collision: bool,
 ):
-    """Estimated configurations and joints per segment and the path's arm collision."""
+    """Estimated configurations and joints per segment and the path's arm collision.
+
+    Occluders are removed cumulatively along the path (an object stops being an obstacle
+    from the segment that approaches it on); every link sweep of the path is then measured
+    in one batched lso call.
+    """
     config = np.asarray(config, float)
     joints = {k: np.asarray(v, float) for k, v in joints.items()}
-    occ = occluders
-    steps, total = [], 0.0
+    include = np.ones(len(occluders), bool)
+    steps, sweeps = [], []
     start_is_object = False
     for action, label, start_c, end_c, end_is_object, moved_to in segments:
         direction = g.dir8(start_c[:2], end_c[:2]) or "none"
@@ -222,9 +227,8 @@ def _arm_along(
         new_joints = arm.forward_kinematics(end_c[:2], new_config, lengths)
         for rect, flag in ((start_c, start_is_object), (end_c, end_is_object)):
             if flag:
-                occ = g.remove_rect(occ, rect, quirks.exact_rect_removal)
-        if with_collision:
-            total += arm_collision(joints, new_joints, occ, quirks)
+                include &= ~_matches(occluders, rect, quirks.exact_rect_removal)
+        sweeps.append((joints, new_joints, include.copy()))
         steps.append(
             Step(
                 action,
@@ -240,32 +244,45 @@ def _arm_along(
         )
         config, joints = new_config, new_joints
         start_is_object = end_is_object
+    total = arm_collision(sweeps, occluders, quirks) if with_collision else 0.0
     return steps, total
+
+
+def _matches(rects: np.ndarray, target: np.ndarray, exact: bool) -> np.ndarray:
+    """Rows equal to `target`: exactly, or by a zero sum of differences (reference, Q47)."""
+    if exact:
+        return np.all(rects == target, axis=1)
+    return np.sum(rects - target, axis=1) == 0
 
 
 LINKS = (("neck", "shoulder"), ("shoulder", "elbow"), ("elbow", "hand"))
 
 
-def arm_collision(old: dict, new: dict, occluders_c: np.ndarray, quirks: Quirks) -> float:
-    """Sweep of the three links from the old to the new joints (§8 step 4), summed.
+def arm_collision(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> float:
+    """Sweep of the three links from old to new joints, summed over segments (§8 step 4).
+
+    Args:
+        sweeps: per segment (old joints, new joints, which occluders count).
 
     Each link is swept along its motion: angle min(atan2 of its two ends' motions) (the
     reference, Q9) or the angle of their mean motion, band 0.025 m behind and
     0.025 m + the largest end motion ahead.
     """
-    if len(occluders_c) == 0:
+    if len(occluders_c) == 0 or not sweeps:
         return 0.0
-    p_i, p_f, theta, r_end = [], [], [], []
-    for a, b in LINKS:
-        da, db = new[a] - old[a], new[b] - old[b]
-        if quirks.mean_sweep_direction:
-            m = (da + db) / 2
-            theta.append(np.arctan2(m[1], m[0]))
-        else:
-            theta.append(min(np.arctan2(da[1], da[0]), np.arctan2(db[1], db[0])))
-        r_end.append(LINK_BAND + max(np.hypot(*da), np.hypot(*db)))
-        p_i.append(old[a])
-        p_f.append(old[b])
+    p_i, p_f, theta, r_end, include = [], [], [], [], []
+    for old, new, keep in sweeps:
+        for a, b in LINKS:
+            da, db = new[a] - old[a], new[b] - old[b]
+            if quirks.mean_sweep_direction:
+                m = (da + db) / 2
+                theta.append(np.arctan2(m[1], m[0]))
+            else:
+                theta.append(min(np.arctan2(da[1], da[0]), np.arctan2(db[1], db[0])))
+            r_end.append(LINK_BAND + max(np.hypot(*da), np.hypot(*db)))
+            p_i.append(old[a])
+            p_f.append(old[b])
+            include.append(keep)
     values = g.lso_batch(
         np.array(p_i),
         np.array(p_f),
@@ -274,5 +291,6 @@ def arm_collision(old: dict, new: dict, occluders_c: np.ndarray, quirks: Quirks)
         occluders_c,
         np.array(theta),
         flip=True,
+        include=np.array(include),
     )
     return float(values.sum())

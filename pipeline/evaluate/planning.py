@@ -93,7 +93,7 @@ def evaluate_fold(
                 scene.gap_row,
                 scene.obstacle_row,
             )
-            used = ref if not q.consistent_test_features else paper
+            used = paper if q.paper_metric else ref
             human_cfg = np.array(
                 [
                     [k["theta_sh"], k["theta_el"]]

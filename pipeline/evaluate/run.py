@@ -75,7 +75,7 @@ def _rmse(df, angle) -> float | None:
 
 def fold_metrics(df: pd.DataFrame, mode: str, folds: int) -> list[dict]:
     """Per fold; in reference mode pooled over folds 0..k as the authors' code does (Q29)."""
-    pooled = not quirks(mode).consistent_test_features
+    pooled = not quirks(mode).paper_metric
     out = []
     for k in range(folds):
         part = df[df["fold"] <= k] if pooled else df[df["fold"] == k]
@@ -202,25 +202,27 @@ def run(
             "table1": summary,
             "per_fold": per_fold,
             "pooling": "cumulative over folds 0..k (Q29)"
-            if not quirks(mode).consistent_test_features
+            if not quirks(mode).paper_metric
             else "per fold",
             "all_test_trials": aggregate(df[df["mode"] == mode]),
         }
     with atomic_dir(out_dir) as tmp:
         pq.write_table(table, tmp / "trials.parquet")
-        per_p = df.groupby(["mode", "participant"])["s_hlp"].mean().unstack(0)
-        per_p.to_csv(tmp / "participants.csv")
-        for mode in modes:
-            part = df[df["mode"] == mode]
-            conf = pd.DataFrame(
-                {
-                    "actual": pd.concat([part["human_row1"], part["human_row2"]]).to_numpy(),
-                    "predicted": pd.concat([part["plan_row1"], part["plan_row2"]]).to_numpy(),
-                }
-            )
-            conf.to_csv(tmp / f"confusion_{mode}.csv", index=False)
     reports_dir = Path(reports_dir)
     reports_dir.mkdir(parents=True, exist_ok=True)
+    per_p = df.groupby(["participant", "mode"])["s_hlp"].mean().unstack()
+    with atomic_file(reports_dir / "s_hlp_by_participant.csv") as tmp:
+        per_p.to_csv(tmp)
+    for mode in modes:
+        part = df[df["mode"] == mode]
+        conf = pd.DataFrame(
+            {
+                "actual": np.concatenate([part["human_row1"], part["human_row2"]]),
+                "predicted": np.concatenate([part["plan_row1"], part["plan_row2"]]),
+            }
+        )
+        with atomic_file(reports_dir / f"confusion_{mode}.csv") as tmp:
+            conf.to_csv(tmp, index=False)
     with atomic_file(reports_dir / "table1.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
     with atomic_file(reports_dir / "table1.md") as tmp:

@@ -81,7 +81,12 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
                     target_c=scene.target_c,
                     hand_path=demo.inp.hand[: row["goal"] + 1],
                     human_keypoints=np.array([[k["hand_x"], k["hand_z"]] for k in kp]),
-                    human_labels=[f"{k['kind']} {k['element']}".strip() for k in kp],
+                    human_labels=[
+                        k["element"]
+                        if k["kind"] == "gap"
+                        else f"{k['kind']} {k['element']}".strip()
+                        for k in kp
+                    ],
                     plan_keypoints=np.array([s.end_c[:2] for s in result.steps]),
                     plan_labels=[f"plan: {s.label}" for s in result.steps],
                     plan_arms=np.array(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import sklearn
 
 from pipeline.train import learners as L
 from pipeline.train import store
@@ -21,7 +22,10 @@ class TrainedModels:
 
     def _binary(self, name: str, features: np.ndarray):
         model = self._m[name]
-        return model.predict(features).astype(int), model.decision_function(features)
+        # The planner's inputs are finite by construction: skip the per-call input checks.
+        with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
+            scores = model.decision_function(features)
+        return (scores > 0).astype(int), scores
 
     def gaps(self, features):
         return self._binary("gap", features)
@@ -34,7 +38,8 @@ class TrainedModels:
 
     def direction(self, free, hand_dir, target_dir) -> str:
         x = np.hstack([free, L.one_hot([hand_dir])[0], L.one_hot([target_dir])[0]])
-        return str(self._m["direction"].predict(x[None, :])[0])
+        with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
+            return str(self._m["direction"].predict(x[None, :])[0])
 
     def arm(self, config, dist, direction) -> np.ndarray:
         x = np.hstack([config, dist, L.one_hot([direction])[0]])[None, :]

@@ -1,0 +1,89 @@
+"""Benchmark: HLP planner time per scene (median, one core) and its growth with objects.
+
+Target (issue 4): at most 20 ms per scene (median, one core), flat in the number of objects.
+Plans real test scenes of fold 0, then seeded synthetic two-row scenes with 4 to 10 obstacles.
+Needs trained models (models/, from `dvc repro` or `hlp train`).
+
+    python benchmarks/bench_planner.py [--models models] [--mode reference] [--scenes 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+from pipeline.core import arm
+from pipeline.core import taskspace as ts
+from pipeline.core.modes import quirks
+from pipeline.core.planner import plan
+from pipeline.train.adapter import TrainedModels
+
+TARGET_MS = 20.0
+
+
+def synthetic_scene(rng: np.random.Generator, per_row: int) -> ts.Scene:
+    """Two rows of `per_row` non-overlapping obstacles (widths 0.05-0.15 m) on the table."""
+    obstacles = []
+    for z in (-0.105, 0.055):
+        widths = rng.choice([0.05, 0.10, 0.15], per_row)
+        free = 0.74 - widths.sum() - 0.01 * (per_row + 1)
+        cuts = np.sort(rng.uniform(0, max(free, 0), per_row))
+        x = -0.37 + 0.01
+        gaps = np.diff(np.concatenate([[0], cuts]))
+        for w, gap in zip(widths, gaps, strict=True):
+            x += gap
+            obstacles.append([x + w / 2, z, w, 0.05])
+            x += w + 0.01
+    names = [f"o{k}" for k in range(len(obstacles))]
+    return ts.planning_scene(obstacles, names, (0.0, 0.175), (0.0, -0.25), row_y=(-0.105, 0.055))
+
+
+def time_plans(scenes, models, q) -> np.ndarray:
+    lengths = arm.ArmLengths(0.185, 0.238)
+    joints = {
+        "neck": np.array([0.0, -0.567]),
+        "shoulder": np.array([0.138, -0.567]),
+        "elbow": np.array([0.094, -0.438]),
+        "hand": np.array([0.0, -0.25]),
+    }
+    config = arm.configuration(joints["hand"], joints["elbow"], joints["shoulder"], joints["neck"])
+    times = []
+    for scene in scenes:
+        t0 = time.perf_counter()
+        plan(scene, models, lengths, config, joints, q)
+        times.append(time.perf_counter() - t0)
+    return np.array(times) * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--models", type=Path, default=Path("models"))
+    ap.add_argument("--mode", default="reference")
+    ap.add_argument("--scenes", type=int, default=200)
+    args = ap.parse_args()
+    models = TrainedModels(args.models / args.mode / "fold_0")
+    q = quirks(args.mode)
+    rng = np.random.default_rng(0)
+    time_plans([synthetic_scene(rng, 3)] * 3, models, q)  # warm up
+    results = {}
+    for per_row in (2, 3, 4, 5):
+        scenes = [synthetic_scene(rng, per_row) for _ in range(args.scenes)]
+        results[per_row] = np.median(time_plans(scenes, models, q))
+        print(f"{2 * per_row:2d} obstacles: median {results[per_row]:5.1f} ms per scene")
+    base = results[3]
+    print(
+        f"6-obstacle median {base:.1f} ms   target {TARGET_MS:.0f} ms   "
+        f"ratio {base / TARGET_MS:.2f}"
+    )
+    print(f"growth 4 -> 10 obstacles: ratio {results[5] / results[2]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
