@@ -76,9 +76,15 @@ class TrialTracks:
     arm_joints: tuple[str, ...] = ARM_JOINTS
 
 
-def _recording(path: Path) -> rr.RecordingStream:
-    rec = rr.RecordingStream(APP_ID, recording_id=f"hlp-{path.stem}")
-    return rec
+def _save(path: str | Path, blueprint: rrb.Blueprint, log) -> None:
+    """Write a recording atomically: `log(rec)` logs into a stream saved at `path`."""
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        rec = rr.RecordingStream(APP_ID, recording_id=f"hlp-{path.stem}")
+        rec.save(tmp, default_blueprint=blueprint)
+        log(rec)
+        rec.flush()
+        rec.disconnect()
 
 
 def _indexes(time: np.ndarray, present: np.ndarray | None = None) -> list[rr.TimeColumn]:
@@ -259,13 +265,7 @@ def _log_overlay(rec: rr.RecordingStream, trial: TrialTracks, overlay: DemoOverl
 
 def save_demos(path: str | Path, demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
     """Write one .rrd of segmented demos (scene, arm, gaps, keypoints, decisions, angles)."""
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        rec = _recording(path)
-        rec.save(tmp, default_blueprint=_demo_blueprint([t for t, _ in demos]))
-        _log_demos(rec, demos)
-        rec.flush()
-        rec.disconnect()
+    _save(path, _demo_blueprint([t for t, _ in demos]), lambda rec: _log_demos(rec, demos))
 
 
 def show_demos(demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
@@ -328,14 +328,12 @@ def _blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
 
 def save_trials(path: str | Path, trials: list[TrialTracks]) -> None:
     """Write one .rrd recording holding every trial, atomically."""
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        rec = _recording(path)
-        rec.save(tmp, default_blueprint=_blueprint(trials))
+
+    def log(rec):
         for trial in trials:
             _log_trial(rec, trial)
-        rec.flush()
-        rec.disconnect()
+
+    _save(path, _blueprint(trials), log)
 
 
 _SUMMARY_LINE = re.compile(
@@ -392,47 +390,43 @@ def save_training(
 ) -> None:
     """logs/train.rrd: validation scores per split (timeline `mc_split`, the chosen split
     marked) and per-class feature histograms (bar charts over the bin centres)."""
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        rec = _recording(path)
-        rec.save(
-            tmp,
-            default_blueprint=rrb.Blueprint(
-                rrb.Tabs(
-                    rrb.TimeSeriesView(origin="train", name="validation scores"),
-                    rrb.BarChartView(origin="features", name="feature distributions"),
-                ),
-                collapse_panels=False,
+    blueprint = rrb.Blueprint(
+        rrb.Tabs(
+            rrb.TimeSeriesView(origin="train", name="validation scores"),
+            rrb.BarChartView(origin="features", name="feature distributions"),
+        ),
+        collapse_panels=False,
+    )
+    _save(path, blueprint, lambda rec: _log_training(rec, scores, histograms))
+
+
+def _log_training(rec, scores: list[LearnerScores], histograms: list[FeatureHistogram]):
+    for s in scores:
+        root = f"train/{s.mode}/{s.learner}/fold_{s.fold}"
+        metrics = [k for k, v in s.scores[0].items() if isinstance(v, float)]
+        for metric in metrics:
+            values = np.array([split[metric] for split in s.scores], dtype=np.float64)
+            rec.send_columns(
+                f"{root}/{metric}",
+                indexes=[rr.TimeColumn("mc_split", sequence=np.arange(len(values)))],
+                columns=rr.Scalars.columns(scalars=values),
+            )
+        rec.log(
+            f"{root}/chosen",
+            rr.TextDocument(
+                f"chosen split {s.chosen}: "
+                + ", ".join(f"{k} {s.scores[s.chosen][k]:.4f}" for k in metrics)
             ),
+            static=True,
         )
-        for s in scores:
-            root = f"train/{s.mode}/{s.learner}/fold_{s.fold}"
-            metrics = [k for k, v in s.scores[0].items() if isinstance(v, float)]
-            for metric in metrics:
-                values = np.array([split[metric] for split in s.scores], dtype=np.float64)
-                rec.send_columns(
-                    f"{root}/{metric}",
-                    indexes=[rr.TimeColumn("mc_split", sequence=np.arange(len(values)))],
-                    columns=rr.Scalars.columns(scalars=values),
-                )
+    for h in histograms:
+        centres = (h.edges[:-1] + h.edges[1:]) / 2
+        for label, counts in h.counts.items():
             rec.log(
-                f"{root}/chosen",
-                rr.TextDocument(
-                    f"chosen split {s.chosen}: "
-                    + ", ".join(f"{k} {s.scores[s.chosen][k]:.4f}" for k in metrics)
-                ),
+                f"features/{h.mode}/{h.learner}/{h.feature}/class_{label}",
+                rr.BarChart(counts.astype(np.float64), abscissa=centres),
                 static=True,
             )
-        for h in histograms:
-            centres = (h.edges[:-1] + h.edges[1:]) / 2
-            for label, counts in h.counts.items():
-                rec.log(
-                    f"features/{h.mode}/{h.learner}/{h.feature}/class_{label}",
-                    rr.BarChart(counts.astype(np.float64), abscissa=centres),
-                    static=True,
-                )
-        rec.flush()
-        rec.disconnect()
 
 
 # ---- evaluate: the human beside the plan ----------------------------------------------------
@@ -462,30 +456,21 @@ class PlanView:
 def save_plans(path: str | Path, views: list[PlanView]) -> None:
     """logs/evaluate.rrd: per trial, the human's path and keypoints beside the planned
     keypoints and the estimated arm per step (timeline `plan_step`), decisions as text."""
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        rec = _recording(path)
-        rec.save(
-            tmp,
-            default_blueprint=rrb.Blueprint(
-                rrb.Tabs(
-                    *[
-                        rrb.Horizontal(
-                            rrb.Spatial2DView(origin=f"plans/{v.name}/scene", name=v.name),
-                            rrb.TextDocumentView(origin=f"plans/{v.name}/decisions"),
-                            column_shares=[3, 1],
-                            name=v.name,
-                        )
-                        for v in views
-                    ]
-                ),
-                collapse_panels=False,
-            ),
+    tabs = [
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin=f"plans/{v.name}/scene", name=v.name),
+            rrb.TextDocumentView(origin=f"plans/{v.name}/decisions"),
+            column_shares=[3, 1],
+            name=v.name,
         )
+        for v in views
+    ]
+
+    def log(rec):
         for v in views:
             _log_plan(rec, v)
-        rec.flush()
-        rec.disconnect()
+
+    _save(path, rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False), log)
 
 
 def _flip(xz: np.ndarray) -> np.ndarray:

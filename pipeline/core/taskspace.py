@@ -96,6 +96,17 @@ def find_gaps(
     return gaps
 
 
+def _check_no_overlap(row_c: np.ndarray, names, row: int) -> None:
+    """SceneError naming two obstacles of a row whose x-intervals overlap."""
+    order = np.argsort(row_c[:, 0] - row_c[:, 2] / 2)
+    left = row_c[order, 0] - row_c[order, 2] / 2
+    right = row_c[order, 0] + row_c[order, 2] / 2
+    if (right[:-1] > left[1:]).any():
+        i = int(np.argmax(right[:-1] > left[1:]))
+        a, b = names[order[i]], names[order[i + 1]]
+        raise SceneError(f"obstacles overlap in row {row + 1}: {a} and {b}")
+
+
 def make_scene(obstacles_c, names, target_xy, start) -> Scene:
     """Build the two-row scene; raise SceneError if it is not 2 rows x 3 obstacles."""
     obstacles_c = np.asarray(obstacles_c, dtype=np.float64).reshape(-1, 4)
@@ -109,13 +120,7 @@ def make_scene(obstacles_c, names, target_xy, start) -> Scene:
         if not np.array_equal(idx, np.arange(3 * k, 3 * k + 3)):
             raise SceneError(f"row {k + 1} (y={y}) does not hold obstacles {3 * k + 1}-{3 * k + 3}")
     for k in range(2):
-        row = obstacles_c[3 * k : 3 * k + 3]
-        order = np.argsort(row[:, 0] - row[:, 2] / 2)
-        left, right = (row[order, 0] - row[order, 2] / 2), (row[order, 0] + row[order, 2] / 2)
-        if (right[:-1] > left[1:]).any():
-            i = int(np.argmax(right[:-1] > left[1:]))
-            a, b = names[3 * k + order[i]], names[3 * k + order[i + 1]]
-            raise SceneError(f"obstacles overlap in row {k + 1}: {a} and {b}")
+        _check_no_overlap(obstacles_c[3 * k : 3 * k + 3], names[3 * k : 3 * k + 3], k)
     gaps = np.vstack([find_gaps(obstacles_c[obstacles_c[:, 1] == y], y) for y in rows])
     if len(gaps) != 8 or (gaps[:, 2] <= 0).any():
         raise SceneError("the rows do not give 4 gaps of positive width each")
@@ -164,10 +169,7 @@ def planning_scene(
     gaps, gap_row = [], []
     for r in (0, 1):
         row = obstacles_c[obstacle_row == r]
-        order = np.argsort(row[:, 0] - row[:, 2] / 2)
-        lo, hi = (row[order, 0] - row[order, 2] / 2), (row[order, 0] + row[order, 2] / 2)
-        if (hi[:-1] > lo[1:]).any():
-            raise SceneError(f"obstacles overlap in row {r + 1}")
+        _check_no_overlap(row, [n for n, k in zip(names, obstacle_row, strict=True) if k == r], r)
         row_gaps = find_gaps(row, row_y[r], left, right)
         row_gaps = row_gaps[row_gaps[:, 2] > 0]
         gaps.append(row_gaps)

@@ -47,36 +47,35 @@ def start_state(inp, row: dict):
     return lengths, config, joints
 
 
+def segmented_demos(ingest_dir, seg_dir, mode: str, participant: str, limit: int | None = None):
+    """(Demo, demos.parquet row) of a participant's demos segmented in `mode`, in trial
+    order, inputs mirrored where the mode mirrors left-handers."""
+    demos = pq.read_table(
+        Path(seg_dir) / mode / "demos.parquet", filters=[("participant", "=", participant)]
+    )
+    rows = {r["trial"]: r for r in demos.to_pylist() if r["status"] == "segmented"}
+    trials = demo_trials(Path(ingest_dir))
+    picked = [
+        r
+        for r in trials.filter(pc.equal(trials["participant"], participant)).to_pylist()
+        if r["trial"] in rows
+    ][:limit]
+    mirror = bool(quirks(mode).mirror_left_handed and picked and picked[0]["handedness"] == "left")
+    for demo in participant_demos(Path(ingest_dir), participant, picked, mirror):
+        yield demo, rows[demo.trial]
+
+
 def evaluate_fold(
     ingest_dir: str, seg_dir: str, models_dir: str, mode: str, fold: int, participants: list[str]
 ) -> list[dict]:
     """Per-trial results of one mode and fold."""
     q = quirks(mode)
     models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}")
-    demos = pq.read_table(Path(seg_dir) / mode / "demos.parquet")
     keypoints = pq.read_table(Path(seg_dir) / mode / "keypoints.parquet")
-    trials = demo_trials(Path(ingest_dir))
     out = []
     for p in participants:
-        rows = {
-            r["trial"]: r
-            for r in demos.filter(
-                pc.and_(pc.equal(demos["participant"], p), pc.equal(demos["status"], "segmented"))
-            ).to_pylist()
-        }
-        trial_rows = [
-            r
-            for r in trials.filter(pc.equal(trials["participant"], p)).to_pylist()
-            if r["trial"] in rows
-        ]
         kp = keypoints.filter(pc.equal(keypoints["participant"], p)).to_pylist()
-        for demo in participant_demos(
-            Path(ingest_dir),
-            p,
-            trial_rows,
-            q.mirror_left_handed and trial_rows and trial_rows[0]["handedness"] == "left",
-        ):
-            row = rows[demo.trial]
+        for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
             scene = demo.inp.scene
             lengths, config, joints = start_state(demo.inp, row)
             t0 = time.perf_counter()

@@ -11,8 +11,7 @@ import pyarrow.parquet as pq
 from pipeline import rerun_io
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
-from pipeline.evaluate.planning import human_of, start_state
-from pipeline.segment.inputs import demo_trials, participant_demos
+from pipeline.evaluate.planning import human_of, segmented_demos, start_state
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.splits import fold_participants
 
@@ -23,27 +22,13 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
     splits = pq.read_table(models_dir / "splits.parquet")
     models = TrainedModels(models_dir / mode / "fold_0")
     q = quirks(mode)
-    demos = pq.read_table(seg_dir / mode / "demos.parquet")
     keypoints = pq.read_table(seg_dir / mode / "keypoints.parquet")
-    trials = demo_trials(ingest_dir)
     views = []
     for p in fold_participants(splits, 0, "test"):
         if len(views) >= count:
             break
-        rows = {
-            r["trial"]: r
-            for r in demos.filter(
-                pc.and_(pc.equal(demos["participant"], p), pc.equal(demos["status"], "segmented"))
-            ).to_pylist()
-        }
-        picked = [
-            r
-            for r in trials.filter(pc.equal(trials["participant"], p)).to_pylist()
-            if r["trial"] in rows
-        ][: count - len(views)]
-        mirror = q.mirror_left_handed and picked and picked[0]["handedness"] == "left"
-        for demo in participant_demos(ingest_dir, p, picked, mirror):
-            row = rows[demo.trial]
+        for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p, count - len(views)):
+            mirror = row["mirrored"]
             scene = demo.inp.scene
             lengths, config, joints = start_state(demo.inp, row)
             result = plan(scene, models, lengths, config, joints, q)

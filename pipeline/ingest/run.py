@@ -184,6 +184,20 @@ def read_trial_frames(out_dir: Path, participant: str, trial: int) -> pa.Table:
     return table.sort_by("frame")
 
 
+def body_tracks(frames: pa.Table, mirror: bool = False):
+    """Per body: positions (n, 3) [m, Unity; NaN where absent] and yaw rot_y (n,) [deg];
+    x and yaw negated when `mirror`."""
+    sign = -1.0 if mirror else 1.0
+    bodies, yaw = {}, {}
+    for key in BODIES.values():
+        cols = [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
+        xyz = np.column_stack(cols).astype(np.float64)
+        xyz[:, 0] *= sign
+        bodies[key] = xyz
+        yaw[key] = sign * frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
+    return bodies, yaw
+
+
 def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[str]:
     """Write logs/ingest.rrd for the selected ok trials; return the ones logged."""
     out_dir = Path(out_dir)
@@ -215,11 +229,7 @@ def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.Tria
     row = trials.filter(
         pc.and_(pc.equal(trials["participant"], participant), pc.equal(trials["trial"], trial))
     ).to_pylist()[0]
-    bodies, yaw = {}, {}
-    for key in BODIES.values():
-        cols = [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
-        bodies[key] = np.column_stack(cols).astype(np.float64)
-        yaw[key] = frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
+    bodies, yaw = body_tracks(frames)
     shown = {**row, "duration": f"{row['duration']:.2f} s"}
     keys = (
         "participant",

@@ -18,9 +18,9 @@ from pipeline.core import arm
 from pipeline.core import examples as ex
 from pipeline.core.modes import quirks
 from pipeline.core.segmentation import Rejected, segment_trial
-from pipeline.dataset import BODIES, TRIAL_DIR_RE
+from pipeline.dataset import TRIAL_DIR_RE
 from pipeline.errors import HlpError
-from pipeline.ingest.run import read_trial_frames
+from pipeline.ingest.run import body_tracks, read_trial_frames
 from pipeline.segment.inputs import demo_trials, participant_demos
 
 OBSTACLE_HEIGHT = 0.12  # m
@@ -72,14 +72,7 @@ def _tracks(ingest_dir, participant, trial, mirror, row, mode) -> rerun_io.Trial
     layout = []
     for r in objects.to_pylist():
         layout.append({**r, "x": 0.0 + sign * r["x"]})
-    bodies, yaw = {}, {}
-    for key in BODIES.values():
-        xyz = np.column_stack(
-            [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
-        ).astype(np.float64)
-        xyz[:, 0] *= sign
-        bodies[key] = xyz
-        yaw[key] = sign * frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
+    bodies, yaw = body_tracks(frames, mirror)
     l0 = np.linalg.norm((bodies["shoulder"] - bodies["elbow"])[0, [0, 2]])
     bodies["neck"] = bodies["shoulder"] - np.array([l0, 0.0, 0.0])
     info = (
