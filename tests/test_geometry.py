@@ -105,11 +105,13 @@ def test_free_fractions_sum_occluder_overlaps():
     assert free[3] == pytest.approx(-1.0)  # summed, not unioned, as the reference does
 
 
-def test_remove_rect_modes():
+def test_same_rect_modes():
     rects = np.array([[0.1, 0.2, 0.3, 0.4], [0.2, 0.1, 0.3, 0.4], [1, 1, 1, 1]])
-    # A zero sum of differences also removes the second row (Q47); exact equality does not.
-    assert len(g.remove_rect(rects, rects[0], exact=False)) == 1
-    assert len(g.remove_rect(rects, rects[0], exact=True)) == 2
+    # A zero sum of differences also matches the second row (Q47); exact equality does not.
+    assert g.same_rect(rects, rects[0], exact=False).tolist() == [True, True, False]
+    assert g.same_rect(rects, rects[0], exact=True).tolist() == [True, False, False]
+    both = g.same_rect(rects, rects[[0, 2]], exact=True)  # broadcasting over targets
+    assert both.tolist() == [[True, False, False], [False, False, True]]
 
 
 def test_vectorised_colon_matches_the_scalar_definition():

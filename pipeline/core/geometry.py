@@ -246,15 +246,17 @@ def lso(
     )
 
 
-def remove_rect(rects: np.ndarray, target: np.ndarray, exact: bool) -> np.ndarray:
-    """Drop rows equal to `target` (§3.8): by a zero sum of differences (reference, Q47)
-    or by exact row equality."""
+def same_rect(rects: np.ndarray, targets: np.ndarray, exact: bool) -> np.ndarray:
+    """Which of `rects` (M, 4) equal each target (..., 4): mask (..., M) (§3.8).
+
+    The reference matches on a zero sum of signed differences (Q47); `exact` compares the
+    rows element by element.
+    """
     rects = np.asarray(rects, dtype=np.float64)
+    targets = np.asarray(targets, dtype=np.float64)[..., None, :]
     if exact:
-        keep = ~np.all(rects == np.asarray(target), axis=1)
-    else:
-        keep = np.sum(rects - np.asarray(target), axis=1) != 0
-    return rects[keep]
+        return np.all(rects == targets, axis=-1)
+    return np.sum(rects - targets, axis=-1) == 0
 
 
 def rect_distance(a_bl: np.ndarray, b_bl: np.ndarray) -> np.ndarray:

@@ -227,7 +227,7 @@ def _arm_along(
         new_joints = arm.forward_kinematics(end_c[:2], new_config, lengths)
         for rect, flag in ((start_c, start_is_object), (end_c, end_is_object)):
             if flag:
-                include &= ~_matches(occluders, rect, quirks.exact_rect_removal)
+                include &= ~g.same_rect(occluders, rect, quirks.exact_rect_removal)
         sweeps.append((joints, new_joints, include.copy()))
         steps.append(
             Step(
@@ -246,13 +246,6 @@ def _arm_along(
         start_is_object = end_is_object
     total = arm_collision(sweeps, occluders, quirks) if with_collision else 0.0
     return steps, total
-
-
-def _matches(rects: np.ndarray, target: np.ndarray, exact: bool) -> np.ndarray:
-    """Rows equal to `target`: exactly, or by a zero sum of differences (reference, Q47)."""
-    if exact:
-        return np.all(rects == target, axis=1)
-    return np.sum(rects - target, axis=1) == 0
 
 
 LINKS = (("neck", "shoulder"), ("shoulder", "elbow"), ("elbow", "hand"))

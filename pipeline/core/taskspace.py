@@ -294,12 +294,7 @@ def path_features(
         (e1, np.repeat(first_is_object, n2)),
         (e2, np.tile(second_is_object, n1)),
     ):
-        same = (
-            np.all(occ[None] == elems[:, None], axis=2)
-            if exact_removal
-            else np.sum(occ[None] - elems[:, None], axis=2) == 0
-        )
-        keep &= ~(same & is_obj[:, None])
+        keep &= ~(g.same_rect(occ, elems, exact_removal) & is_obj[:, None])
     dx, dy = e2[:, 0] - e1[:, 0], e2[:, 1] - e1[:, 1]
     coll = g.lso_batch(
         e1[:, :2],
