@@ -16,6 +16,14 @@ REF = quirks("reference")
 TOL = 1e-4
 
 
+def planner_time_paths(scene):
+    """Path features of all 7 x 7 row-element pairs with the planner's normaliser (Q40)."""
+    elements = ts.row_elements(scene, 0), ts.row_elements(scene, 1)
+    return ts.path_features(
+        scene, *elements, ex.ROW_ELEMENT_IS_OBJECT, ex.ROW_ELEMENT_IS_OBJECT, ts.DIAG_T
+    )
+
+
 def close(actual, expected, tol=TOL):
     np.testing.assert_allclose(np.asarray(actual, dtype=float), expected, atol=tol, rtol=0)
 
@@ -154,15 +162,7 @@ def test_t025_path_examples(t025):
             [0.76182, 3.52344, 0.15308, 0.13514],
         ],
     )
-    scene = demo.inp.scene
-    test = ts.path_features(
-        scene,
-        ts.row_elements(scene, 0),
-        ts.row_elements(scene, 1),
-        ex.ROW_ELEMENT_IS_OBJECT,
-        ex.ROW_ELEMENT_IS_OBJECT,
-        ts.DIAG_T,
-    )
+    test = planner_time_paths(demo.inp.scene)
     close(test[6, :, 0], [0.18238, 0.15745, 0.27029, 0.4238, 0.02099, 0.24142, 0.3254])
     close(test[6, :, 1], [-1.08594, 0.9375, 1.60937, 2.52344, 0.125, 1.4375, 1.9375])
     close(test[6, :, 2], [0, 0, 0.09027, 0.03909, 0, 0, 0.01299])
@@ -255,15 +255,7 @@ def test_t012_gap_and_path_examples(t012):
             [0.05236, 0.24219, 0, 0],
         ],
     )
-    scene = demo.inp.scene
-    test = ts.path_features(
-        scene,
-        ts.row_elements(scene, 0),
-        ts.row_elements(scene, 1),
-        ex.ROW_ELEMENT_IS_OBJECT,
-        ex.ROW_ELEMENT_IS_OBJECT,
-        ts.DIAG_T,
-    )
+    test = planner_time_paths(demo.inp.scene)
     close(test[3, :, 0], [0.51171, 0.27685, 0.11678, 0.14171, 0.3582, 0.22174, 0.04067])
     close(test[3, :, 3], [0.10497, 0.10497, 0, 0, 0.10497, 0.04986, 0])
 
