@@ -136,7 +136,9 @@ def test_save_load_round_trip(tmp_path):
     x = rng.normal(size=(80, 3))
     y = (x[:, 0] > 0).astype(int)
     svm = L.binary_svm().fit(x, y)
-    gp = L.SubsetGPR(active_set=40, random_state=0).fit(x, x[:, 1] * 2)
+    gp = L.SubsetGPR(active_set=40, random_state=0).fit(
+        x, np.sin(x[:, 1]) + 0.05 * rng.normal(size=80)
+    )
     for name, model in (("svm", svm), ("gp", gp)):
         path = tmp_path / f"{name}.skops"
         store.save(model, path, {"learner": name})
