@@ -1,1 +1,1 @@
-"""Deploy stage: MuJoCo robot evaluator, HLP vs STO (issue 5; not built yet)."""
+"""Deploy stage: MuJoCo robot evaluator, HLP vs STO (issue 5; scenes and world so far)."""

@@ -1,0 +1,79 @@
+"""Robot scenes (seeded generators, JSON round trip) and their MuJoCo world."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from pipeline.core import taskspace as ts
+from pipeline.deploy import scenes, world
+
+
+def _rows_ok(scene: scenes.RobotScene) -> None:
+    rects = scene.obstacle_rects()
+    for y in scene.rows:
+        row = rects[np.abs(rects[:, 1] - y) < 0.03]
+        order = np.argsort(row[:, 0])
+        left = row[order, 0] - row[order, 2] / 2
+        right = row[order, 0] + row[order, 2] / 2
+        assert (right[:-1] + scenes.CLEARANCE <= left[1:] + 1e-9).all()  # no overlap
+        assert left.min() >= -scene.table_width / 2 and right.max() <= scene.table_width / 2
+
+
+def test_generalisation_one_scenes():
+    rng = np.random.default_rng(0)
+    made = [scenes.generalisation_one(rng, k) for k in range(20)]
+    for s in made:
+        assert len(s.obstacles) == 6 and s.target_x == 0.0 and s.start_x == 0.0
+        _rows_ok(s)
+    assert len({round(s.table_width, 4) for s in made}) == 20  # sizes vary
+    again = [scenes.generalisation_one(np.random.default_rng(0), 0)]
+    assert again[0] == made[0]  # seeded
+
+
+@pytest.mark.parametrize("n", [5, 7, 9])
+def test_generalisation_two_scenes(n):
+    rng = np.random.default_rng(n)
+    for k in range(10):
+        s = scenes.generalisation_two(rng, k, n)
+        assert len(s.obstacles) == n
+        assert {o.shape for o in s.obstacles} <= {"box", "cylinder"}
+        assert s.start_y == 0.0 and abs(s.start_x) <= s.table_width / 2
+        _rows_ok(s)
+        # The planner reads these scenes: two rows, any number of obstacles a row.
+        plan_scene = ts.planning_scene(
+            s.obstacle_rects(),
+            [o.name for o in s.obstacles],
+            (s.target_x, s.target_y),
+            (s.start_x, s.start_y),
+            row_y=s.rows,
+        )
+        assert sorted(np.bincount(plan_scene.obstacle_row).tolist()) == sorted([n // 2, n - n // 2])
+
+
+def test_scene_json_round_trip():
+    s = scenes.generalisation_two(np.random.default_rng(1), 3, 7)
+    assert scenes.RobotScene.from_dict(json.loads(json.dumps(s.to_dict()))) == s
+
+
+@pytest.mark.parametrize(
+    "make",
+    [lambda r: scenes.generalisation_one(r, 0), lambda r: scenes.generalisation_two(r, 0, 9)],
+)
+def test_world_loads_and_steps_without_warnings(make):
+    scene = make(np.random.default_rng(4))
+    phys = world.physics(scene)
+    m, d = phys.model.ptr, phys.data.ptr
+    assert m.nu == 12  # base x, y, yaw + 6 arm joints + 3 fingers
+    before = world.object_positions(phys, scene)
+    for _ in range(400):  # 2 s
+        mujoco.mj_step(m, d)
+    assert np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+    assert all(w.number == 0 for w in d.warning)
+    after = world.object_positions(phys, scene)
+    for name, p in before.items():  # everything rests on the table
+        assert np.linalg.norm(after[name] - p) < 0.005, name
+        assert after[name][2] > scene.table_height
