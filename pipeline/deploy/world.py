@@ -13,11 +13,11 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "disable")  # no rendering; avoids glfw looking for X11
 
-import numpy as np  # noqa: E402
-from dm_control import mjcf  # noqa: E402
-from dm_control.entities.manipulators import kinova  # noqa: E402
+import numpy as np
+from dm_control import mjcf
+from dm_control.entities.manipulators import kinova
 
-from pipeline.deploy.scenes import (  # noqa: E402
+from pipeline.deploy.scenes import (
     SCREEN_HEIGHT,
     SCREEN_THICKNESS,
     TARGET_HEIGHT,
