@@ -77,3 +77,30 @@ def test_world_loads_and_steps_without_warnings(make):
     for name, p in before.items():  # everything rests on the table
         assert np.linalg.norm(after[name] - p) < 0.005, name
         assert after[name][2] > scene.table_height
+
+
+def test_ik_reaches_reachable_poses():
+    from pipeline.deploy import ik
+
+    scene = scenes.generalisation_one(np.random.default_rng(0), 0)
+    phys = world.physics(scene)
+    m, d = phys.model.ptr, phys.data.ptr
+    qadr, _ = ik.robot_qpos_indices(m)
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in world.ROBOT_JOINTS]
+    lo, hi = m.jnt_range[ids, 0], m.jnt_range[ids, 1]
+    limited = m.jnt_limited[ids].astype(bool)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        q = world.HOME + rng.uniform(-0.5, 0.5, 9)
+        q[limited] = np.clip(q[limited], lo[limited], hi[limited])
+        probe = mujoco.MjData(m)
+        probe.qpos[:] = d.qpos
+        probe.qpos[qadr] = q
+        mujoco.mj_kinematics(m, probe)
+        position, rotation = ik.site_pose(m, probe)
+        result = ik.solve(m, d, position, rotation, q0=world.HOME)
+        assert result.converged
+        assert result.position_error < 1e-3 and result.orientation_error < 1e-2
+        assert np.all(result.qpos[limited] >= lo[limited] - 1e-9)
+    # The simulation state is untouched.
+    np.testing.assert_array_equal(d.qpos[qadr], world.HOME)

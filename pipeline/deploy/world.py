@@ -29,6 +29,10 @@ TIMESTEP = 0.005  # s
 BASE_HEIGHT = 0.45  # m, the arm's mount above the floor
 BASE_OFFSET = 0.35  # m, the base stands this far in front of the table's front edge
 BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+ARM_JOINTS = tuple(f"jaco_arm/joint_{k}" for k in range(1, 7))
+ROBOT_JOINTS = (*BASE_JOINTS, *ARM_JOINTS)
+# Base at its origin, arm upright (joints 2 and 3 must lie in [0.82, 5.46] and [0.33, 5.95]).
+HOME = np.array([0.0, 0.0, 0.0, 0.0, np.pi, np.pi, 0.0, 0.0, 0.0])
 COLOURS = {
     "table": (0.6, 0.45, 0.3, 1),
     "screen": (0.7, 0.8, 0.9, 0.3),
@@ -137,8 +141,12 @@ def _robot(root: mjcf.RootElement) -> None:
 
 
 def physics(scene: RobotScene) -> mjcf.Physics:
-    """A ready-to-step physics of the scene."""
-    return mjcf.Physics.from_mjcf_model(build(scene))
+    """A ready-to-step physics of the scene, the robot at HOME."""
+    phys = mjcf.Physics.from_mjcf_model(build(scene))
+    for name, value in zip(ROBOT_JOINTS, HOME, strict=True):
+        phys.named.data.qpos[name] = value
+    phys.forward()
+    return phys
 
 
 def object_positions(phys: mjcf.Physics, scene: RobotScene) -> dict[str, np.ndarray]:
