@@ -104,3 +104,39 @@ def test_ik_reaches_reachable_poses():
         assert np.all(result.qpos[limited] >= lo[limited] - 1e-9)
     # The simulation state is untouched.
     np.testing.assert_array_equal(d.qpos[qadr], world.HOME)
+
+
+def test_sto_reduces_its_cost_on_a_small_scene():
+    from pipeline.deploy import sto
+
+    scene = scenes.generalisation_one(np.random.default_rng(0), 0)
+    problem = sto.Problem(scene)
+    params = sto.StoParams(iterations=6, samples=12)
+    result = sto.optimise(
+        problem, np.zeros((params.control_points, 9)), params, np.random.default_rng(0)
+    )
+    history = np.array(result.cost_history)
+    assert np.all(np.diff(history) <= 0)  # greedy: never worse
+    assert history[-1] < history[0] - 0.1  # and it does improve
+    assert np.isfinite(history).all()
+
+
+def test_success_detection_on_hand_set_final_states():
+    from pipeline.deploy import ik, sto
+
+    scene = scenes.generalisation_two(np.random.default_rng(2), 0, 5)
+    problem = sto.Problem(scene)
+    q = problem.qpos(problem.state0[None, :])[0].copy()
+    target = q[problem.target_qadr : problem.target_qadr + 3]
+    reach = ik.solve(problem.model, problem.data, target, q0=world.HOME)
+    assert reach.converged
+    qadr, _ = ik.robot_qpos_indices(problem.model)
+    at_target = q.copy()
+    at_target[qadr] = reach.qpos  # the gripper's pinch point on the target
+    assert problem.success(at_target)
+    assert not problem.success(q)  # the robot still at home, far from the target
+    dropped = at_target.copy()
+    a = problem.obstacle_qadr[0]
+    dropped[a : a + 3] = [0.0, 0.3, scene.table_height - 0.2]  # fallen below the top
+    assert not problem.success(dropped)
+    assert problem.dropped(dropped[None])[0] == 1

@@ -12,9 +12,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from pipeline.deploy.world import ROBOT_JOINTS
-
-EE_SITE = "jaco_arm/jaco_hand/pinchsite"
+from pipeline.deploy.world import EE_SITE, ROBOT_JOINTS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -31,6 +31,7 @@ BASE_OFFSET = 0.35  # m, the base stands this far in front of the table's front 
 BASE_JOINTS = ("base_x", "base_y", "base_yaw")
 ARM_JOINTS = tuple(f"jaco_arm/joint_{k}" for k in range(1, 7))
 ROBOT_JOINTS = (*BASE_JOINTS, *ARM_JOINTS)
+EE_SITE = "jaco_arm/jaco_hand/pinchsite"  # the gripper's grasp point
 # Base at its origin, arm upright (joints 2 and 3 must lie in [0.82, 5.46] and [0.33, 5.95]).
 HOME = np.array([0.0, 0.0, 0.0, 0.0, np.pi, np.pi, 0.0, 0.0, 0.0])
 COLOURS = {
