@@ -140,3 +140,30 @@ def test_success_detection_on_hand_set_final_states():
     dropped[a : a + 3] = [0.0, 0.3, scene.table_height - 0.2]  # fallen below the top
     assert not problem.success(dropped)
     assert problem.dropped(dropped[None])[0] == 1
+
+
+def test_initial_sequences_reach_their_waypoints(sample_models):
+    from pipeline.core.modes import quirks
+    from pipeline.deploy import ik, init, sto
+    from pipeline.train.adapter import TrainedModels
+
+    scene = scenes.generalisation_one(np.random.default_rng(0), 0)
+    problem = sto.Problem(scene)
+    models = TrainedModels(sample_models / "reference" / "fold_0")
+    for initial in (init.straight_line(problem), init.hlp(problem, models, quirks("reference"))):
+        assert initial.ik_converged
+        np.testing.assert_allclose(initial.waypoints[-1, :2], (scene.target_x, scene.target_y))
+        # Constant velocities held for whole steps integrate to each waypoint's IK solution.
+        q = world.HOME + np.cumsum(
+            initial.points * (initial.steps * world.TIMESTEP)[:, None], axis=0
+        )
+        probe = mujoco.MjData(problem.model)
+        probe.qpos[:] = problem.data.qpos
+        qadr, _ = ik.robot_qpos_indices(problem.model)
+        for config, waypoint in zip(q, initial.waypoints, strict=True):
+            probe.qpos[qadr] = config
+            mujoco.mj_kinematics(problem.model, probe)
+            assert np.linalg.norm(ik.site_pose(problem.model, probe)[0] - waypoint) < 2e-3
+        limit = np.minimum(np.abs(problem.ctrl_lo), np.abs(problem.ctrl_hi))
+        assert np.all(np.abs(initial.points) <= limit + 1e-9)  # within the velocity limits
+    assert initial.labels[-1] == "Target"  # the HLP plan ends at the target

@@ -104,12 +104,12 @@ class Problem:
             out[k] = self.scratch.site_xpos[self.site]
         return out
 
-    def controls(self, points: np.ndarray, steps_per_point: int) -> np.ndarray:
-        """(K, points, 9) robot velocities -> (K, nstep, nu) controls (fingers at 0)."""
+    def controls(self, points: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """(K, points, 9) robot velocities, held for `steps` (points,) simulation steps each
+        -> (K, nstep, nu) controls (fingers at 0)."""
         points = np.clip(points, self.ctrl_lo, self.ctrl_hi)
-        k = len(points)
-        ctrl = np.zeros((k, points.shape[1] * steps_per_point, self.model.nu))
-        ctrl[:, :, self.robot_act] = np.repeat(points, steps_per_point, axis=1)
+        ctrl = np.zeros((len(points), int(np.sum(steps)), self.model.nu))
+        ctrl[:, :, self.robot_act] = np.repeat(points, steps, axis=1)
         return ctrl
 
     def target_error(self, pinch: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -139,9 +139,15 @@ class Problem:
         return off.sum(axis=1)
 
 
-def rollout_costs(problem: Problem, points: np.ndarray, params: StoParams, runner) -> tuple:
+def uniform_steps(params: StoParams) -> np.ndarray:
+    """Simulation steps of each control point when all last `point_duration`."""
+    return np.full(params.control_points, round(params.point_duration / world.TIMESTEP))
+
+
+def rollout_costs(
+    problem: Problem, points: np.ndarray, steps: np.ndarray, params: StoParams, runner
+) -> tuple:
     """Costs (K,) of control sequences (K, points, 9) and their final qpos (K, nq)."""
-    steps = round(params.point_duration / world.TIMESTEP)
     ctrl = problem.controls(points, steps)
     k = len(points)
     states, _ = runner.rollout(
@@ -159,7 +165,7 @@ def rollout_costs(problem: Problem, points: np.ndarray, params: StoParams, runne
     final = qpos[:, -1]
     target = final[:, problem.target_qadr : problem.target_qadr + 3]
     err = problem.target_error(problem.pinch(final), target)
-    mid = qpos[:, ::steps]  # one sample per control point along the way
+    mid = qpos[:, np.cumsum(steps) - 1]  # the state at the end of every control point
     mid_err = problem.target_error(
         problem.pinch(mid.reshape(-1, problem.model.nq)),
         mid.reshape(-1, problem.model.nq)[:, problem.target_qadr : problem.target_qadr + 3],
@@ -185,14 +191,20 @@ def rollout_costs(problem: Problem, points: np.ndarray, params: StoParams, runne
 
 
 def optimise(
-    problem: Problem, init_points: np.ndarray, params: StoParams, rng: np.random.Generator
+    problem: Problem,
+    init_points: np.ndarray,
+    params: StoParams,
+    rng: np.random.Generator,
+    steps: np.ndarray | None = None,
 ) -> StoResult:
-    """Greedy sampling optimisation from `init_points` (control_points, 9)."""
+    """Greedy sampling optimisation from `init_points` (points, 9), each held for `steps`
+    simulation steps (default: `point_duration` each)."""
+    steps = uniform_steps(params) if steps is None else np.asarray(steps)
     t0 = time.perf_counter()
     runner = rollout.Rollout(nthread=params.threads)
     scale = params.noise * (problem.ctrl_hi - problem.ctrl_lo) / 2
     best = np.clip(np.asarray(init_points, float), problem.ctrl_lo, problem.ctrl_hi)
-    cost, final = rollout_costs(problem, best[None], params, runner)
+    cost, final = rollout_costs(problem, best[None], steps, params, runner)
     best_cost, best_final = float(cost[0]), final[0]
     history = [best_cost]
     stale, it = 0, 0
@@ -206,7 +218,7 @@ def optimise(
         it += 1
         noise = rng.normal(size=(params.samples - 1, *best.shape)) * scale
         candidates = np.concatenate([best[None], best[None] + noise])
-        cost, final = rollout_costs(problem, candidates, params, runner)
+        cost, final = rollout_costs(problem, candidates, steps, params, runner)
         k = int(np.argmin(cost))
         if cost[k] < best_cost:
             best, best_cost, best_final = candidates[k], float(cost[k]), final[k]
