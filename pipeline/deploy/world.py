@@ -122,7 +122,7 @@ def _robot(root: mjcf.RootElement) -> None:
         ("base_y", "slide", [0, 1, 0]),
         ("base_yaw", "hinge", [0, 0, 1]),
     ):
-        base.add("joint", name=name, type=kind, axis=axis, damping=50, armature=1)
+        base.add("joint", name=name, type=kind, axis=axis, armature=1)
         root.actuator.add(
             "velocity", name=f"{name}_vel", joint=name, kv=200, ctrlrange=[-1, 1], ctrllimited=True
         )
