@@ -14,11 +14,7 @@ from pipeline.params import IngestParams, SegmentParams, TrainParams, load_secti
 def _ingest(args: argparse.Namespace) -> int:
     from pipeline.ingest.run import run
 
-    params = IngestParams.from_dict(load_section(args.params, "ingest"))
-    if args.workers is not None:
-        params = IngestParams.from_dict(
-            {**load_section(args.params, "ingest"), "workers": args.workers}
-        )
+    params = IngestParams.from_dict(_with_workers("ingest", args))
     t0 = time.perf_counter()
     report = run(params, args.source, args.out, rrd_path=args.rrd, quiet=args.quiet)
     elapsed = time.perf_counter() - t0
@@ -36,10 +32,7 @@ def _ingest(args: argparse.Namespace) -> int:
 def _segment(args: argparse.Namespace) -> int:
     from pipeline.segment.run import run
 
-    values = load_section(args.params, "segment")
-    if args.workers is not None:
-        values = {**values, "workers": args.workers}
-    params = SegmentParams.from_dict(values)
+    params = SegmentParams.from_dict(_with_workers("segment", args))
     t0 = time.perf_counter()
     report = run(params, args.inp, args.out, quiet=args.quiet)
     if args.rrd:
@@ -89,7 +82,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from pipeline.evaluate.run import run
 
     modes = SegmentParams.from_dict(load_section(args.params, "segment")).modes
-    workers = args.workers or TrainParams.from_dict(load_section(args.params, "train")).workers
+    workers = TrainParams.from_dict(_with_workers("train", args)).workers
     t0 = time.perf_counter()
     report = run(
         args.ingest,
