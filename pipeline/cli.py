@@ -8,7 +8,7 @@ import sys
 import time
 
 from pipeline.errors import HlpError
-from pipeline.params import IngestParams, SegmentParams, TrainParams, load_section
+from pipeline.params import DeployParams, IngestParams, SegmentParams, TrainParams, load_section
 
 
 def _ingest(args: argparse.Namespace) -> int:
@@ -109,6 +109,29 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _deploy(args: argparse.Namespace) -> int:
+    from pipeline.deploy.run import run
+
+    values = load_section(args.params, "deploy")
+    if args.scenes is not None:
+        values["scenes"] = args.scenes
+    if args.conditions:
+        values["conditions"] = args.conditions
+    params = DeployParams.from_dict(values)
+    report = run(args.models, args.out, args.reports, params, rrd=args.rrd, quiet=args.quiet)
+    for condition, methods in report["table"].items():
+        print(
+            f"deploy [{condition}]: "
+            + ", ".join(
+                f"{m} {r['success_rate']:.0%} total {r['total_s'] or float('nan'):.2f} s"
+                for m, r in methods.items()
+            ),
+            file=sys.stderr,
+        )
+    print(f"deploy: {report['seconds']:.1f} s", file=sys.stderr)
+    return 0
+
+
 def _plan(args: argparse.Namespace) -> int:
     from pipeline.evaluate.scene_file import plan_scene_file
 
@@ -173,6 +196,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser("deploy", help="HLP vs STO on seeded MuJoCo robot scenes, Tables II-III")
+    p.add_argument("--models", default="models", help="train output folder")
+    p.add_argument("--out", default="data/deployed", help="per-scene results folder")
+    p.add_argument("--reports", default="reports", help="where robot.json/.md go")
+    p.add_argument("--rrd", default=None, help="write logs/deploy.rrd (deploy.rerun_scenes)")
+    p.add_argument("--params", default="params.yaml", help="params file (section 'deploy')")
+    p.add_argument("--scenes", type=int, default=None, help="override deploy.scenes")
+    p.add_argument("--conditions", nargs="+", default=None, help="override deploy.conditions")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_deploy)
 
     p = sub.add_parser("plan", help="print the HLP plan of one scene (JSON) as JSON")
     p.add_argument("scene", help="scene file, see docs/scene-format.md")

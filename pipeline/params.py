@@ -142,6 +142,58 @@ class TrainParams:
         return _from_dict(cls, "train", values)
 
 
+CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
+
+
+@dataclasses.dataclass(frozen=True)
+class DeployParams:
+    """Section `deploy` of params.yaml.
+
+    Attributes:
+        conditions: robot experiments to run (CONDITIONS).
+        scenes: scenes per condition (the first ones of the seeded sequence, so a smaller
+            run is a prefix of a larger one).
+        seed: seeds the scene generators and the optimiser's noise.
+        mode, fold: whose trained models plan HLP's initialisation.
+        samples, iterations, patience, time_limit [s], noise: the optimiser (sto.StoParams).
+        rerun_scenes: scenes per condition drawn in logs/deploy.rrd, both methods.
+    """
+
+    conditions: tuple[str, ...] = CONDITIONS
+    scenes: int = 20
+    seed: int = 7
+    mode: str = "corrected"
+    fold: int = 0
+    samples: int = 16
+    iterations: int = 30
+    patience: int = 10
+    time_limit: float = 60.0
+    noise: float = 0.3
+    rerun_scenes: int = 2
+
+    def __post_init__(self):
+        object.__setattr__(self, "conditions", tuple(self.conditions))
+        unknown = sorted(set(self.conditions) - set(CONDITIONS))
+        if unknown or not self.conditions:
+            raise ParamsError(f"deploy.conditions {unknown or '[]'}; valid: {list(CONDITIONS)}")
+        if self.mode not in ("reference", "corrected"):
+            raise ParamsError(f"deploy.mode {self.mode!r}; valid: ['corrected', 'reference']")
+        for name in ("scenes", "samples", "iterations", "patience"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ParamsError(f"deploy.{name} must be an integer >= 1, got {value!r}")
+        for name in ("fold", "rerun_scenes"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise ParamsError(f"deploy.{name} must be an integer >= 0, got {value!r}")
+        if not (self.time_limit > 0 and 0 < self.noise <= 1):
+            raise ParamsError("deploy.time_limit must be > 0 and deploy.noise in (0, 1]")
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> DeployParams:
+        return _from_dict(cls, "deploy", values)
+
+
 def load_section(path: str | Path, section: str) -> dict[str, Any]:
     """Read one section of a params.yaml file ({} when the file or section is absent)."""
     path = Path(path)

@@ -366,3 +366,33 @@ def _eval_fields() -> list[pa.Field]:
 
 
 EVAL_TRIALS = pa.schema(_eval_fields())
+
+# One row per robot scene and method (hlp deploy, data/deployed/results.parquet).
+DEPLOY_RESULTS = pa.schema(
+    [
+        _f("condition", pa.string(), doc="generalisation_1 | generalisation_2_<objects>"),
+        _f("scene", pa.string(), doc="scene name, e.g. gen1_000"),
+        _f("method", pa.string(), doc="hlp | sto"),
+        _f("objects", pa.int16(), doc="obstacles in the scene"),
+        _f("success", pa.bool_(), doc="target in the pre-grasp region, nothing dropped"),
+        _f("optimiser_success", pa.bool_(), doc="the optimiser's own success verdict"),
+        _f("init_s", pa.float64(), unit="s", doc="plan + conversion, or the straight line"),
+        _f("opt_s", pa.float64(), unit="s", doc="optimisation time"),
+        _f("total_s", pa.float64(), unit="s", doc="init_s + opt_s"),
+        _f("iterations", pa.int16(), doc="optimiser iterations"),
+        _f("segments", pa.int16(), doc="control points of the sequence"),
+        _f("duration_s", pa.float64(), unit="s", doc="simulated motion, before settling"),
+        _f("start_ik_converged", pa.bool_(), doc="IK reached the start pose"),
+        _f("ik_converged", pa.bool_(), doc="IK reached every waypoint"),
+        _f("cost_initial", pa.float64(), doc="cost of the initial sequence"),
+        _f("cost_final", pa.float64(), doc="cost of the returned sequence"),
+        _f("error_horizontal_m", pa.float64(), unit="m", doc="pinch site to target axis"),
+        _f("error_vertical_m", pa.float64(), unit="m", doc="pinch site to target centre"),
+        _f("dropped", pa.int16(), doc="objects off the table at the end"),
+        _f("displaced", pa.int16(), doc="obstacles moved more than 1 cm"),
+        _f("displacement_max_m", pa.float64(), unit="m", doc="largest obstacle displacement"),
+        _f("arm_contact_steps", pa.int32(), doc="5 ms steps with arm-obstacle contact"),
+        _f("obstacles_touched", pa.int16(), doc="obstacles the robot touched"),
+        _f("plan", pa.string(), doc="the initial sequence's waypoint labels"),
+    ]
+)

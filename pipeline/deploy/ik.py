@@ -30,6 +30,22 @@ def robot_qpos_indices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     return model.jnt_qposadr[ids], model.jnt_dofadr[ids]
 
 
+def grasp_rotation(yaw: float) -> np.ndarray:
+    """The pinch site's rotation (3, 3) for a side grasp of an upright cylinder.
+
+    The fingers point horizontally along the heading `yaw` [rad] (0: +y, positive turns
+    towards -x) and close horizontally; the site's y axis is up. (At HOME the site's z axis
+    runs along the fingers and its x axis along their closing direction.)
+    """
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.column_stack([(-c, -s, 0.0), (0.0, 0.0, 1.0), (-s, c, 0.0)])
+
+
+def heading(dx: float, dy: float) -> float:
+    """The heading [rad] of a planar direction (dx, dy), in `grasp_rotation`'s convention."""
+    return float(np.arctan2(-dx, dy))
+
+
 def site_pose(model: mujoco.MjModel, data: mujoco.MjData, site: str = EE_SITE):
     """(position (3,), rotation (3, 3)) of a site after forward kinematics."""
     sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)

@@ -18,6 +18,7 @@ import numpy as np
 
 OBJECT_HEIGHT = 0.12  # m, as in the VR trials
 TARGET_RADIUS, TARGET_HEIGHT = 0.025, 0.085  # m, the VR can
+GRASP_HEIGHT = 0.07  # m above the table top: the gripper's pinch site while reaching
 SCREEN_THICKNESS, SCREEN_HEIGHT = 0.02, 0.13  # m
 CLEARANCE = 0.01  # m, minimum free space between neighbours in a row
 

@@ -8,9 +8,9 @@ scores them and keeps the cheapest (greedy; the current sequence is one of the c
 so the cost never rises). It stops on success, after `iterations`, at `time_limit`, or after
 `patience` iterations without improvement.
 
-Cost of a rollout: distance of the gripper's pinch site to the target at the end (and 0.1 of
-it averaged over the trajectory), disturbance of the obstacles (planar displacement), a large
-constant per object dropped off the table, and control effort.
+Cost of a rollout, all read from its final state: distance of the gripper's pinch site to
+the pre-grasp point (the target's axis at grasp height), disturbance of the obstacles (planar
+displacement), a large constant per object dropped off the table, and control effort.
 """
 
 from __future__ import annotations
@@ -22,13 +22,15 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from pipeline.deploy import world
-from pipeline.deploy.scenes import RobotScene
+from pipeline.deploy import ik, world
+from pipeline.deploy.scenes import GRASP_HEIGHT, TARGET_HEIGHT, RobotScene
 
 PREGRASP_RADIUS = 0.04  # m, horizontal distance pinch site to target axis
 PREGRASP_HEIGHT = 0.05  # m, vertical distance pinch site to target centre
 DROP_MARGIN = 0.05  # m below the table top
+GRASP_OFFSET = GRASP_HEIGHT - TARGET_HEIGHT / 2  # m, the pre-grasp point above the target centre
 DROP_COST = 100.0
+SETTLE = 0.2  # s of zero velocity after the last control point, before the final state
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,7 +45,8 @@ class StoParams:
     noise: float = 0.3
     patience: int = 8
     time_limit: float = 60.0
-    w_disturbance: float = 5.0
+    w_goal: float = 10.0
+    w_disturbance: float = 0.5
     w_effort: float = 0.01
     threads: int = 2
 
@@ -90,6 +93,15 @@ class Problem:
         self.state0 = np.zeros(mujoco.mj_stateSize(m, self.spec))
         mujoco.mj_getState(m, self.data, self.state0, self.spec)
         self.scratch = mujoco.MjData(m)
+        self.robot_qadr, _ = ik.robot_qpos_indices(m)
+        base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self.robot_geom = m.body_rootid[m.geom_bodyid] == base
+        obstacle_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names]
+        # geom -> obstacle index (-1: not an obstacle)
+        self.obstacle_of_geom = np.full(m.ngeom, -1)
+        for k, b in enumerate(obstacle_bodies):
+            self.obstacle_of_geom[m.geom_bodyid == b] = k
+        self.robot_q0 = self.qpos(self.state0)[self.robot_qadr].copy()
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """qpos from full-physics states (..., nstate): time is first, then qpos."""
@@ -108,8 +120,9 @@ class Problem:
         """(K, points, 9) robot velocities, held for `steps` (points,) simulation steps each
         -> (K, nstep, nu) controls (fingers at 0)."""
         points = np.clip(points, self.ctrl_lo, self.ctrl_hi)
-        ctrl = np.zeros((len(points), int(np.sum(steps)), self.model.nu))
-        ctrl[:, :, self.robot_act] = np.repeat(points, steps, axis=1)
+        settle = round(SETTLE / world.TIMESTEP)
+        ctrl = np.zeros((len(points), int(np.sum(steps)) + settle, self.model.nu))
+        ctrl[:, : ctrl.shape[1] - settle, self.robot_act] = np.repeat(points, steps, axis=1)
         return ctrl
 
     def target_error(self, pinch: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -117,13 +130,24 @@ class Problem:
         d = pinch - target
         return np.column_stack([np.hypot(d[:, 0], d[:, 1]), np.abs(d[:, 2])])
 
-    def success(self, final_qpos: np.ndarray) -> bool:
-        """Target in the pre-grasp region and no object off the table (final state)."""
-        q = final_qpos[None, :]
+    def successes(self, final_qpos: np.ndarray) -> np.ndarray:
+        """(n,) bool per final qpos row (n, nq): the target in the pre-grasp region and no
+        object off the table."""
+        q = np.atleast_2d(final_qpos)
         err = self.target_error(self.pinch(q), q[:, self.target_qadr : self.target_qadr + 3])
-        return bool(
-            err[0, 0] <= PREGRASP_RADIUS and err[0, 1] <= PREGRASP_HEIGHT and not self.dropped(q)[0]
+        return (
+            (err[:, 0] <= PREGRASP_RADIUS) & (err[:, 1] <= PREGRASP_HEIGHT) & (self.dropped(q) == 0)
         )
+
+    def success(self, final_qpos: np.ndarray) -> bool:
+        """`successes` of one final state (nq,)."""
+        return bool(self.successes(final_qpos)[0])
+
+    def displacement(self, qpos: np.ndarray) -> np.ndarray:
+        """Planar displacement [m] of every obstacle from the start state, (n, obstacles)."""
+        q0 = self.qpos(self.state0)
+        adr = self.obstacle_qadr[:, None] + np.arange(2)[None, :]  # (obstacles, 2)
+        return np.linalg.norm(np.atleast_2d(qpos)[:, adr] - q0[adr], axis=-1)
 
     def dropped(self, qpos: np.ndarray) -> np.ndarray:
         """Objects fallen off or below the table per qpos row, (n,) counts."""
@@ -164,25 +188,10 @@ def rollout_costs(
     qpos = problem.qpos(states)
     final = qpos[:, -1]
     target = final[:, problem.target_qadr : problem.target_qadr + 3]
-    err = problem.target_error(problem.pinch(final), target)
-    mid = qpos[:, np.cumsum(steps) - 1]  # the state at the end of every control point
-    mid_err = problem.target_error(
-        problem.pinch(mid.reshape(-1, problem.model.nq)),
-        mid.reshape(-1, problem.model.nq)[:, problem.target_qadr : problem.target_qadr + 3],
-    )
-    q0 = problem.qpos(problem.state0[None, :])[0]
-    moved = (
-        np.array(
-            [np.hypot(*(final[:, a : a + 2] - q0[a : a + 2]).T) for a in problem.obstacle_qadr]
-        ).T.sum(axis=1)
-        if len(problem.obstacle_qadr)
-        else np.zeros(k)
-    )
+    err = problem.target_error(problem.pinch(final), target + np.array([0.0, 0.0, GRASP_OFFSET]))
     cost = (
-        err[:, 0]
-        + err[:, 1]
-        + 0.1 * (mid_err[:, 0] + mid_err[:, 1]).reshape(k, -1).mean(axis=1)
-        + params.w_disturbance * moved
+        params.w_goal * (err[:, 0] + err[:, 1])
+        + params.w_disturbance * problem.displacement(final).sum(axis=1)
         + DROP_COST * problem.dropped(final)
         + params.w_effort * np.sum(points**2, axis=(1, 2))
     )
@@ -219,12 +228,58 @@ def optimise(
         noise = rng.normal(size=(params.samples - 1, *best.shape)) * scale
         candidates = np.concatenate([best[None], best[None] + noise])
         cost, final = rollout_costs(problem, candidates, steps, params, runner)
-        k = int(np.argmin(cost))
-        if cost[k] < best_cost:
+        ok = problem.successes(final)
+        # A successful rollout ends the search (the cheapest of them); else the cheapest.
+        k = int(np.argmin(np.where(ok, cost, np.inf))) if ok.any() else int(np.argmin(cost))
+        if ok[k] or cost[k] < best_cost:
             best, best_cost, best_final = candidates[k], float(cost[k]), final[k]
             stale = 0
         else:
             stale += 1
         history.append(best_cost)
-        success = problem.success(best_final)
+        success = bool(ok[k])
     return StoResult(best, history, success, it, time.perf_counter() - t0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Replay:
+    """A control sequence stepped once more, recording what the evaluation reports."""
+
+    time: np.ndarray  # (samples,) simulated time [s]
+    xpos: np.ndarray  # (samples, nbody, 3) body positions [m]
+    xquat: np.ndarray  # (samples, nbody, 4) body orientations (w, x, y, z)
+    final_qpos: np.ndarray  # (nq,)
+    contact_steps: int  # steps with any arm-obstacle contact
+    obstacles_touched: np.ndarray  # (obstacles,) bool: the arm touched it
+
+
+def replay(problem: Problem, points: np.ndarray, steps: np.ndarray, every: int = 4) -> Replay:
+    """Step `points` (held for `steps`) from the start state with `mj_step`, sampling body
+    poses every `every` steps and counting the arm's contacts with obstacles."""
+    m = problem.model
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, problem.state0, problem.spec)
+    mujoco.mj_forward(m, d)
+    ctrl = problem.controls(np.asarray(points)[None], np.asarray(steps))[0]
+    touched = np.zeros(len(problem.obstacle_qadr), bool)
+    contact_steps = 0
+    times, xpos, xquat = [d.time], [d.xpos.copy()], [d.xquat.copy()]
+    for k, u in enumerate(ctrl, start=1):
+        d.ctrl[:] = u
+        mujoco.mj_step(m, d)
+        if d.ncon:
+            g = d.contact.geom[: d.ncon]
+            arm_obstacle = (
+                problem.robot_geom[g[:, 0]] & (problem.obstacle_of_geom[g[:, 1]] >= 0)
+            ) | (problem.robot_geom[g[:, 1]] & (problem.obstacle_of_geom[g[:, 0]] >= 0))
+            if arm_obstacle.any():
+                contact_steps += 1
+                hit = problem.obstacle_of_geom[g[arm_obstacle]].max(axis=1)
+                touched[hit] = True
+        if k % every == 0 or k == len(ctrl):
+            times.append(d.time)
+            xpos.append(d.xpos.copy())
+            xquat.append(d.xquat.copy())
+    return Replay(
+        np.array(times), np.array(xpos), np.array(xquat), d.qpos.copy(), contact_steps, touched
+    )

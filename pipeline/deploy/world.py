@@ -26,7 +26,8 @@ from pipeline.deploy.scenes import (
 )
 
 TIMESTEP = 0.005  # s
-BASE_HEIGHT = 0.45  # m, the arm's mount above the floor
+BASE_HEIGHT = 0.55  # m, the arm's mount above the floor (its shoulder clears the table top)
+BASE_CLEARANCE = 0.02  # m, the base body's gap above the floor
 BASE_OFFSET = 0.35  # m, the base stands this far in front of the table's front edge
 BASE_JOINTS = ("base_x", "base_y", "base_yaw")
 ARM_JOINTS = tuple(f"jaco_arm/joint_{k}" for k in range(1, 7))
@@ -124,30 +125,40 @@ def _robot(root: mjcf.RootElement) -> None:
     ):
         base.add("joint", name=name, type=kind, axis=axis, armature=1)
         root.actuator.add(
-            "velocity", name=f"{name}_vel", joint=name, kv=200, ctrlrange=[-1, 1], ctrllimited=True
+            "velocity", name=f"{name}_vel", joint=name, kv=2000, ctrlrange=[-1, 1], ctrllimited=True
         )
+    # The body clears the floor: the slides stand for the omnidirectional wheels.
     base.add(
         "geom",
         name="base_geom",
         type="cylinder",
-        size=[0.2, BASE_HEIGHT / 2],
-        pos=[0, 0, BASE_HEIGHT / 2],
+        size=[0.2, (BASE_HEIGHT - BASE_CLEARANCE) / 2],
+        pos=[0, 0, (BASE_HEIGHT + BASE_CLEARANCE) / 2],
         mass=30,
         rgba=(0.3, 0.3, 0.3, 1),
     )
     mount = base.add("site", name="arm_mount", pos=[0, 0, BASE_HEIGHT])
-    arm = kinova.JacoArm()
-    arm.attach(kinova.JacoHand())
+    arm, hand = kinova.JacoArm(), kinova.JacoHand()
+    for part in (arm, hand):  # the arm's controller compensates gravity, as real arms do
+        for body in part.mjcf_model.find_all("body"):
+            body.set_attributes(gravcomp=1)
+    arm.attach(hand)
     mount.attach(arm.mjcf_model)
 
 
 def physics(scene: RobotScene) -> mjcf.Physics:
     """A ready-to-step physics of the scene, the robot at HOME."""
     phys = mjcf.Physics.from_mjcf_model(build(scene))
-    for name, value in zip(ROBOT_JOINTS, HOME, strict=True):
-        phys.named.data.qpos[name] = value
-    phys.forward()
+    set_robot(phys, HOME)
     return phys
+
+
+def set_robot(phys: mjcf.Physics, qpos: np.ndarray) -> None:
+    """Put the robot's joints (ROBOT_JOINTS order) at `qpos`, at rest."""
+    for name, value in zip(ROBOT_JOINTS, qpos, strict=True):
+        phys.named.data.qpos[name] = value
+        phys.named.data.qvel[name] = 0.0
+    phys.forward()
 
 
 def object_positions(phys: mjcf.Physics, scene: RobotScene) -> dict[str, np.ndarray]:
