@@ -101,3 +101,22 @@ stages:
           template: bar_horizontal
           x: reference
           y: participant
+  deploy:
+    cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --quiet
+    deps:
+      - models
+      - pipeline/core
+      - pipeline/deploy
+      - pipeline/train/adapter.py
+      - pipeline/rerun_io.py
+      - pipeline/schemas.py
+    params:
+      - deploy
+    outs:
+      - data/deployed
+      - logs/deploy.rrd
+      - reports/robot.md:
+          cache: false
+    metrics:
+      - reports/robot.json:
+          cache: false

@@ -39,3 +39,25 @@ train:
   segment_max_rows: 20000
   gp_active_set: 1000
   workers: 2
+
+deploy:
+  # generalisation_1 (Table II) and generalisation_2_{5,7,9} (Table III)
+  conditions:
+    - generalisation_1
+    - generalisation_2_5
+    - generalisation_2_7
+    - generalisation_2_9
+  # Scenes per condition: the first ones of the seeded sequence (the paper used 100; a
+  # 100-scene run of all four takes about half an hour here, see README).
+  scenes: 20
+  seed: 7
+  # Whose models plan HLP's initialisation.
+  mode: corrected
+  fold: 0
+  # The optimiser: rollouts per iteration, stop rules, noise (fraction of the control range).
+  samples: 16
+  iterations: 30
+  patience: 10
+  time_limit: 60.0
+  noise: 0.3
+  rerun_scenes: 2

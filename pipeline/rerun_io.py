@@ -581,6 +581,7 @@ class DeployView:
     waypoints: np.ndarray
     labels: list[str]
     info: str
+    base_radius: float = 0.2  # m; the base is drawn as a cylinder up to arm[:, 0]
 
 
 def save_deploy(path: str | Path, views: list[DeployView]) -> None:
@@ -592,7 +593,7 @@ def save_deploy(path: str | Path, views: list[DeployView]) -> None:
                 origin=f"deploy/{v.name}",
                 name=v.name,
                 eye_controls=rrb.EyeControls3D(
-                    position=(0.0, -1.3, 1.6), look_target=(0.0, 0.3, 0.75), eye_up=(0, 0, 1)
+                    position=(1.1, -0.9, 1.7), look_target=(0.0, 0.2, 0.75), eye_up=(0, 0, 1)
                 ),
             ),
             rrb.TextDocumentView(origin=f"deploy/{v.name}/info", name="outcome"),
@@ -651,6 +652,17 @@ def _log_deploy(rec: rr.RecordingStream, v: DeployView) -> None:
         rec.log(
             f"{root}/robot/arm",
             rr.LineStrips3D([v.arm[k]], colors=[COLORS["arm"]], radii=0.03),
+        )
+        top = v.arm[k, 0]
+        rec.log(
+            f"{root}/robot/base",
+            rr.Cylinders3D(
+                centers=[(top[0], top[1], top[2] / 2)],
+                lengths=[top[2]],
+                radii=[v.base_radius],
+                colors=[(90, 90, 90, 255)],
+                fill_mode="solid",
+            ),
         )
         hand = v.arm[k, -1]
         rec.log(

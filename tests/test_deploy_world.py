@@ -144,17 +144,21 @@ def test_success_detection_on_hand_set_final_states():
 
 def test_initial_sequences_reach_their_waypoints(sample_models):
     from pipeline.core.modes import quirks
-    from pipeline.deploy import ik, init, sto
+    from pipeline.deploy import ik, init
     from pipeline.train.adapter import TrainedModels
 
-    scene = scenes.generalisation_one(np.random.default_rng(0), 0)
-    problem = sto.Problem(scene)
+    scene = scenes.generalisation_two(np.random.default_rng(0), 0, 7)
+    problem, start = init.start_problem(scene)
+    assert start.converged  # the robot starts at the start pose, heading start_yaw
+    pinch, rotation = ik.site_pose(problem.model, problem.data)
+    np.testing.assert_allclose(pinch, init.start_position(scene), atol=1e-3)
+    np.testing.assert_allclose(rotation, ik.grasp_rotation(scene.start_yaw), atol=1e-2)
     models = TrainedModels(sample_models / "reference" / "fold_0")
     for initial in (init.straight_line(problem), init.hlp(problem, models, quirks("reference"))):
         assert initial.ik_converged
         np.testing.assert_allclose(initial.waypoints[-1, :2], (scene.target_x, scene.target_y))
         # Constant velocities held for whole steps integrate to each waypoint's IK solution.
-        q = world.HOME + np.cumsum(
+        q = problem.robot_q0 + np.cumsum(
             initial.points * (initial.steps * world.TIMESTEP)[:, None], axis=0
         )
         probe = mujoco.MjData(problem.model)
@@ -167,3 +171,72 @@ def test_initial_sequences_reach_their_waypoints(sample_models):
         limit = np.minimum(np.abs(problem.ctrl_lo), np.abs(problem.ctrl_hi))
         assert np.all(np.abs(initial.points) <= limit + 1e-9)  # within the velocity limits
     assert initial.labels[-1] == "Target"  # the HLP plan ends at the target
+
+
+def test_push_directions():
+    from pipeline.deploy import init
+
+    np.testing.assert_allclose(init.push_direction("LL"), [-1, 0])
+    np.testing.assert_allclose(init.push_direction("FR"), np.array([1, 1]) / np.sqrt(2))
+    np.testing.assert_allclose(init.push_direction("BR"), [1, 0])  # no pulling: sideways
+    np.testing.assert_allclose(init.push_direction("BB"), [0, 1])  # nothing sideways: forward
+
+
+def test_deploy_smoke_one_scene(sample_models, tmp_path):
+    """`hlp deploy` on one scene of two conditions: results, reports and recording."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from pipeline import rerun_io, schemas
+    from pipeline.cli import main
+
+    (tmp_path / "params.yaml").write_text(
+        "deploy:\n  scenes: 1\n  iterations: 3\n  mode: reference\n  rerun_scenes: 1\n"
+    )
+    code = main(
+        [
+            "deploy",
+            "--models",
+            str(sample_models),
+            "--out",
+            str(tmp_path / "deployed"),
+            "--reports",
+            str(tmp_path / "reports"),
+            "--rrd",
+            str(tmp_path / "deploy.rrd"),
+            "--params",
+            str(tmp_path / "params.yaml"),
+            "--conditions",
+            "generalisation_1",
+            "generalisation_2_9",
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    table = pq.read_table(tmp_path / "deployed" / "results.parquet")
+    schemas.validate(table, schemas.DEPLOY_RESULTS, "results")
+    df = table.to_pandas()
+    assert len(df) == 4 and set(df["method"]) == {"hlp", "sto"}
+    assert (df["success"] == df["optimiser_success"]).all()  # the replay agrees with rollouts
+    assert np.allclose(df["total_s"], df["init_s"] + df["opt_s"])
+    report = json.loads((tmp_path / "reports" / "robot.json").read_text())
+    for condition in ("generalisation_1", "generalisation_2_9"):
+        for method in ("hlp", "sto"):
+            r = report["table"][condition][method]
+            assert r["scenes"] == 1 and r["successes"] == int(
+                df[(df.condition == condition) & (df.method == method)]["success"].sum()
+            )
+    md = (tmp_path / "reports" / "robot.md").read_text()
+    assert "Table II" in md and "Table III" in md and "(94%)" in md
+    entities = rerun_io.summarize(tmp_path / "deploy.rrd")
+    assert any(e.endswith("gen1_000_hlp/robot/arm") for e in entities)
+    assert any(e.endswith("gen2_9_000_sto/objects/target") for e in entities)
+    assert len(json.loads((tmp_path / "deployed" / "scenes.json").read_text())) == 2
+
+
+def test_deploy_params_are_checked(tmp_path):
+    from pipeline.cli import main
+
+    (tmp_path / "params.yaml").write_text("deploy:\n  conditions: [generalisation_3]\n")
+    assert main(["deploy", "--params", str(tmp_path / "params.yaml")]) == 2

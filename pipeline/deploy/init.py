@@ -160,8 +160,8 @@ def straight_line(problem: Problem, segments: int = 6) -> Initial:
 
 
 def hlp(problem: Problem, models: Models, quirks: Quirks) -> Initial:
-    """HLP's initialisation: the plan's keypoints (gap, object approach, expected new
-    location, target) as end-effector waypoints."""
+    """HLP's initialisation: the plan's keypoints (gaps, pushes of the obstacles it moves,
+    the target) as end-effector waypoints (`plan_waypoints`)."""
     t0 = time.perf_counter()
     scene = to_planner(problem.scene)
     start = scene.start

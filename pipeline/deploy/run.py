@@ -90,6 +90,7 @@ def run_trial(scene: scenes.RobotScene, method: str, models, params: DeployParam
         "objects": len(scene.obstacles),
         "success": problem.success(final),
         "optimiser_success": result.success,
+        "grasp_blocked": problem.grasp_blocked(final),
         "init_s": initial.seconds,
         "opt_s": result.seconds,
         "total_s": initial.seconds + result.seconds,
@@ -104,6 +105,7 @@ def run_trial(scene: scenes.RobotScene, method: str, models, params: DeployParam
         "error_vertical_m": float(err[1]),
         "dropped": int(problem.dropped(final[None])[0]),
         "displaced": int((moved > DISPLACED).sum()),
+        "toppled": problem.toppled(final),
         "displacement_max_m": float(moved.max()) if len(moved) else 0.0,
         "arm_contact_steps": rep.contact_steps,
         "obstacles_touched": int(rep.obstacles_touched.sum()),
@@ -122,9 +124,11 @@ def summarise(df: pd.DataFrame) -> dict:
             "scenes": len(g),
             "successes": len(ok),
             "success_rate": float(len(ok) / len(g)),
+            "success_clear_rate": float((~ok["grasp_blocked"]).sum() / len(g)),
             **{k: float(ok[k].mean()) if len(ok) else None for k in ("init_s", "opt_s", "total_s")},
             "displaced_mean": float(g["displaced"].mean()),
             "dropped_scenes": int((g["dropped"] > 0).sum()),
+            "toppled_scenes": int((g["toppled"] > 0).sum()),
             "arm_contact_scenes": int((g["arm_contact_steps"] > 0).sum()),
         }
     return out
@@ -209,6 +213,7 @@ def deploy_view(scene, method, rep, initial, model, row):
         objects={n: (rep.xpos[:, body(n)], rep.xquat[:, body(n)]) for n in objects},
         waypoints=initial.waypoints,
         labels=initial.labels,
+        base_radius=sto.world.BASE_RADIUS,
         info=(
             f"{scene.name} ({scene.condition}), {method.upper()}: "
             f"{'success' if row['success'] else 'failure'}\n"
@@ -276,16 +281,20 @@ def robot_markdown(report: dict) -> str:
                 )
         lines.append("")
     lines += [
-        "## Side effects (all scenes)",
+        "## Beyond the paper's measure (all scenes)",
         "",
-        "| condition | method | objects displaced (mean) | scenes with a drop | "
-        "scenes with arm-obstacle contact |",
-        "|---|---|---|---|---|",
+        "Success with a clear grasp: a success with no obstacle within 1 cm of the segment "
+        "from the pinch site to the target's axis.",
+        "",
+        "| condition | method | success with a clear grasp | objects displaced (mean) | "
+        "scenes with a drop | scenes with a toppled obstacle | scenes with arm-obstacle contact |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c, ms in t.items():
         for m, r in ms.items():
             lines.append(
-                f"| {c} | {m.upper()} | {r['displaced_mean']:.2f} | {r['dropped_scenes']} | "
+                f"| {c} | {m.upper()} | {_cell(r['success_clear_rate'], True)} | "
+                f"{r['displaced_mean']:.2f} | {r['dropped_scenes']} | {r['toppled_scenes']} | "
                 f"{r['arm_contact_scenes']} |"
             )
     return "\n".join(lines) + "\n"

@@ -4,9 +4,10 @@ After Agboh and Dogar (WAFR 2018, Humanoids 2018) as summarised in sto-notes.md:
 sequence is piecewise constant over a few control points (velocities of the base x, y, yaw
 and the six arm joints; fingers held open). Each iteration samples K noisy sequences around
 the current one, rolls them all out in MuJoCo (`mujoco.rollout`, threads on both cores),
-scores them and keeps the cheapest (greedy; the current sequence is one of the candidates,
-so the cost never rises). It stops on success, after `iterations`, at `time_limit`, or after
-`patience` iterations without improvement.
+scores them and keeps the cheapest if it beats the current one (greedy, so the cost never
+rises). The noise's step size adapts: it shrinks after an iteration without improvement and
+grows back after one with. It stops on success (of any rollout), after `iterations`, at
+`time_limit`, or after `patience` iterations without improvement.
 
 Cost of a rollout, all read from its final state: distance of the gripper's pinch site to
 the pre-grasp point (the target's axis at grasp height), disturbance of the obstacles (planar
@@ -35,14 +36,19 @@ SETTLE = 0.2  # s of zero velocity after the last control point, before the fina
 
 @dataclasses.dataclass(frozen=True)
 class StoParams:
-    """Attributes: control points, their duration [s], samples per iteration, iterations,
-    noise (fraction of each actuator's control range), stop rules, cost weights."""
+    """Attributes: control points and their duration [s] (for sequences of uniform points),
+    samples per iteration, iterations, noise (fraction of each actuator's half range, for a
+    point of `point_duration`), the step size's grow and shrink factors and floor, stop
+    rules, cost weights."""
 
     control_points: int = 6
     point_duration: float = 0.25
     samples: int = 16
     iterations: int = 30
     noise: float = 0.3
+    grow: float = 1.25
+    shrink: float = 0.7
+    min_step: float = 0.1
     patience: int = 8
     time_limit: float = 60.0
     w_goal: float = 10.0
@@ -143,6 +149,31 @@ class Problem:
         """`successes` of one final state (nq,)."""
         return bool(self.successes(final_qpos)[0])
 
+    def grasp_blocked(self, final_qpos: np.ndarray, margin: float = 0.01) -> bool:
+        """Whether an obstacle's footprint (its box, or the square around a cylinder, at its
+        final planar pose) comes within `margin` [m] of the horizontal segment from the pinch
+        site to the target's axis: something between the fingers besides the target."""
+        q = np.asarray(final_qpos)
+        pinch = self.pinch(q[None])[0, :2]
+        target = q[self.target_qadr : self.target_qadr + 2]
+        probe = pinch + np.linspace(0, 1, 6)[:, None] * (target - pinch)  # (6, 2)
+        for o, a in zip(self.scene.obstacles, self.obstacle_qadr, strict=True):
+            w, x, y, z = q[a + 3 : a + 7]
+            yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            c, s = np.cos(yaw), np.sin(yaw)
+            d = probe - q[a : a + 2]
+            local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+            if np.any((np.abs(local) <= np.array([o.width, o.depth]) / 2 + margin).all(axis=1)):
+                return True
+        return False
+
+    def toppled(self, final_qpos: np.ndarray, tilt: float = np.pi / 4) -> int:
+        """Obstacles whose vertical axis leans more than `tilt` [rad] at the end."""
+        q = np.asarray(final_qpos)
+        quat = q[self.obstacle_qadr[:, None] + np.arange(3, 7)[None, :]]  # (obstacles, 4)
+        up_z = 1 - 2 * (quat[:, 1] ** 2 + quat[:, 2] ** 2)  # world z of the body's z axis
+        return int((up_z < np.cos(tilt)).sum())
+
     def displacement(self, qpos: np.ndarray) -> np.ndarray:
         """Planar displacement [m] of every obstacle from the start state, (n, obstacles)."""
         q0 = self.qpos(self.state0)
@@ -211,7 +242,17 @@ def optimise(
     steps = uniform_steps(params) if steps is None else np.asarray(steps)
     t0 = time.perf_counter()
     runner = rollout.Rollout(nthread=params.threads)
-    scale = params.noise * (problem.ctrl_hi - problem.ctrl_lo) / 2
+    # Noise per control point and actuator: `noise` of the half range for a point of
+    # `point_duration`, less for longer points, so each point's perturbation of the
+    # configuration is alike whatever its length.
+    durations = steps * world.TIMESTEP
+    scale = (
+        params.noise
+        * (problem.ctrl_hi - problem.ctrl_lo)[None, :]
+        / 2
+        * np.minimum(1.0, params.point_duration / durations)[:, None]
+    )
+    step_size = 1.0  # adapted: x grow after an improvement (at most 1), x shrink after none
     best = np.clip(np.asarray(init_points, float), problem.ctrl_lo, problem.ctrl_hi)
     cost, final = rollout_costs(problem, best[None], steps, params, runner)
     best_cost, best_final = float(cost[0]), final[0]
@@ -225,8 +266,9 @@ def optimise(
         and time.perf_counter() - t0 < params.time_limit
     ):
         it += 1
-        noise = rng.normal(size=(params.samples - 1, *best.shape)) * scale
-        candidates = np.concatenate([best[None], best[None] + noise])
+        candidates = best[None] + rng.normal(size=(params.samples, *best.shape)) * (
+            step_size * scale
+        )
         cost, final = rollout_costs(problem, candidates, steps, params, runner)
         ok = problem.successes(final)
         # A successful rollout ends the search (the cheapest of them); else the cheapest.
@@ -234,8 +276,10 @@ def optimise(
         if ok[k] or cost[k] < best_cost:
             best, best_cost, best_final = candidates[k], float(cost[k]), final[k]
             stale = 0
+            step_size = min(1.0, step_size * params.grow)
         else:
             stale += 1
+            step_size = max(params.min_step, step_size * params.shrink)
         history.append(best_cost)
         success = bool(ok[k])
     return StoResult(best, history, success, it, time.perf_counter() - t0)

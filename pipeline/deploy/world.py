@@ -27,6 +27,7 @@ from pipeline.deploy.scenes import (
 
 TIMESTEP = 0.005  # s
 BASE_HEIGHT = 0.55  # m, the arm's mount above the floor (its shoulder clears the table top)
+BASE_RADIUS = 0.2  # m
 BASE_CLEARANCE = 0.02  # m, the base body's gap above the floor
 BASE_OFFSET = 0.35  # m, the base stands this far in front of the table's front edge
 BASE_JOINTS = ("base_x", "base_y", "base_yaw")
@@ -132,7 +133,7 @@ def _robot(root: mjcf.RootElement) -> None:
         "geom",
         name="base_geom",
         type="cylinder",
-        size=[0.2, (BASE_HEIGHT - BASE_CLEARANCE) / 2],
+        size=[BASE_RADIUS, (BASE_HEIGHT - BASE_CLEARANCE) / 2],
         pos=[0, 0, (BASE_HEIGHT + BASE_CLEARANCE) / 2],
         mass=30,
         rgba=(0.3, 0.3, 0.3, 1),
