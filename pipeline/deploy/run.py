@@ -68,7 +68,7 @@ def sto_params(p: DeployParams) -> sto.StoParams:
 
 
 def run_trial(scene: scenes.RobotScene, method: str, models, params: DeployParams, index: int):
-    """One method on one scene -> (result row, replay, initial sequence)."""
+    """One method on one scene -> (result row, replay, initial sequence, problem)."""
     problem, start = init.start_problem(scene)
     if method == "hlp":
         initial = init.hlp(problem, models, quirks(params.mode))

@@ -2,7 +2,8 @@
 
 A table with side and back screens, the obstacles and the target as free bodies with mass
 and friction, and dm_control's Kinova Jaco arm with its three-finger hand mounted on an
-omnidirectional base (slide x, slide y, hinge yaw), every joint actuated. Implicit-fast
+omnidirectional base (slide x, slide y, hinge yaw), every joint actuated by a velocity
+actuator, the arm's bodies gravity-compensated as a real arm's controller does. Implicit-fast
 integration at 5 ms (an explicit integrator with stiff velocity actuators diverged here,
 sto-notes.md).
 """
