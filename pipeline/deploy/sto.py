@@ -10,8 +10,10 @@ grows back after one with. It stops on success (of any rollout), after `iteratio
 `time_limit`, or after `patience` iterations without improvement.
 
 Cost of a rollout, all read from its final state: distance of the gripper's pinch site to
-the pre-grasp point (the target's axis at grasp height), disturbance of the obstacles (planar
-displacement), a large constant per object dropped off the table, and control effort.
+the pre-grasp point (the target's axis at grasp height), a steep penalty for every metre the
+target lies outside the pre-grasp region, disturbance of the obstacles (planar displacement,
+and height change: tipping), a large constant per object dropped off the table, and control
+effort.
 """
 
 from __future__ import annotations
@@ -52,7 +54,9 @@ class StoParams:
     patience: int = 8
     time_limit: float = 60.0
     w_goal: float = 10.0
+    w_region: float = 50.0
     w_disturbance: float = 0.5
+    w_height: float = 5.0
     w_effort: float = 0.01
     threads: int = 2
 
@@ -174,6 +178,12 @@ class Problem:
         up_z = 1 - 2 * (quat[:, 1] ** 2 + quat[:, 2] ** 2)  # world z of the body's z axis
         return int((up_z < np.cos(tilt)).sum())
 
+    def height_change(self, qpos: np.ndarray) -> np.ndarray:
+        """|change of height| [m] of every obstacle's centre from the start state (tipping
+        or lifting), (n, obstacles)."""
+        z = self.obstacle_qadr + 2
+        return np.abs(np.atleast_2d(qpos)[:, z] - self.qpos(self.state0)[z])
+
     def displacement(self, qpos: np.ndarray) -> np.ndarray:
         """Planar displacement [m] of every obstacle from the start state, (n, obstacles)."""
         q0 = self.qpos(self.state0)
@@ -219,10 +229,17 @@ def rollout_costs(
     qpos = problem.qpos(states)
     final = qpos[:, -1]
     target = final[:, problem.target_qadr : problem.target_qadr + 3]
-    err = problem.target_error(problem.pinch(final), target + np.array([0.0, 0.0, GRASP_OFFSET]))
+    pinch = problem.pinch(final)
+    err = problem.target_error(pinch, target + np.array([0.0, 0.0, GRASP_OFFSET]))
+    region = problem.target_error(pinch, target)  # what success reads
+    outside = np.maximum(0, region[:, 0] - PREGRASP_RADIUS) + np.maximum(
+        0, region[:, 1] - PREGRASP_HEIGHT
+    )
     cost = (
         params.w_goal * (err[:, 0] + err[:, 1])
+        + params.w_region * outside
         + params.w_disturbance * problem.displacement(final).sum(axis=1)
+        + params.w_height * problem.height_change(final).sum(axis=1)
         + DROP_COST * problem.dropped(final)
         + params.w_effort * np.sum(points**2, axis=(1, 2))
     )
