@@ -8,7 +8,7 @@
 
 Needs trained models (models/, from `dvc repro` or `hlp train`).
 
-    python benchmarks/bench_deploy.py [--models models] [--mode corrected] [--scenes 20]
+    python benchmarks/bench_deploy.py [--models models] [--mode corrected] [--scenes 50]
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default="models")
     ap.add_argument("--mode", default="corrected")
-    ap.add_argument("--scenes", type=int, default=20)
+    ap.add_argument("--scenes", type=int, default=50)
     args = ap.parse_args()
     models = TrainedModels(Path(args.models) / args.mode / "fold_0")
     q = quirks(args.mode)
@@ -41,9 +41,13 @@ def main() -> None:
         times = []
         for i in range(args.scenes):
             problem, _ = init.start_problem(make_scene(f"generalisation_2_{n}", 7, i))
-            times.append(init.hlp(problem, models, q).seconds)
+            # Best of 3 per scene: the plan is deterministic, the repeats only take out noise.
+            times.append(min(init.hlp(problem, models, q).seconds for _ in range(3)))
         medians[n] = float(np.median(times))
-        print(f"HLP init, {n} objects: median {1000 * medians[n]:.1f} ms over {args.scenes} scenes")
+        print(
+            f"HLP init, {n} objects: median {1000 * medians[n]:.1f} ms over {args.scenes} "
+            "scenes (best of 3 each)"
+        )
     print(f"init ratio 9/5 objects: {medians[9] / medians[5]:.2f} (target: flat, about 1)")
 
     problem, _ = init.start_problem(make_scene("generalisation_2_9", 7, 0))
