@@ -23,7 +23,7 @@ from tqdm import tqdm
 from pipeline import schemas
 from pipeline.atomic import atomic_dir, atomic_file
 from pipeline.core.modes import quirks
-from pipeline.deploy import init, scenes, sto
+from pipeline.deploy import init, scenes, sto, world
 from pipeline.params import CONDITIONS, DeployParams
 
 METHODS = ("hlp", "sto")
@@ -96,7 +96,7 @@ def run_trial(scene: scenes.RobotScene, method: str, models, params: DeployParam
         "total_s": initial.seconds + result.seconds,
         "iterations": result.iterations,
         "segments": len(initial.steps),
-        "duration_s": float(np.sum(initial.steps) * sto.world.TIMESTEP),
+        "duration_s": float(np.sum(initial.steps) * world.TIMESTEP),
         "start_ik_converged": start.converged,
         "ik_converged": initial.ik_converged,
         "cost_initial": result.cost_history[0],
@@ -159,7 +159,7 @@ def run(
                 drawn.append((scene, method, rep, initial, problem.model, row))
     df = pd.DataFrame(rows)
     report = {
-        "params": {k: v for k, v in vars(params).items()},
+        "params": {**vars(params), "conditions": list(params.conditions)},
         "models": str(Path(models_dir) / params.mode / f"fold_{params.fold}"),
         "success_definition": (
             f"final state: target centre within {sto.PREGRASP_RADIUS} m horizontally and "
@@ -170,7 +170,6 @@ def run(
         "paper": PAPER,
         "seconds": time.perf_counter() - t0,
     }
-    report["params"]["conditions"] = list(params.conditions)
     out_dir = Path(out_dir)
     with atomic_dir(out_dir) as tmp:
         table = pa.Table.from_pandas(df, schema=schemas.DEPLOY_RESULTS, preserve_index=False)
@@ -203,7 +202,7 @@ def deploy_view(scene, method, rep, initial, model, row):
     fingers = [f"jaco_arm/jaco_hand/b_finger_tip_{k}" for k in range(1, 4)]
     objects = [o.name for o in scene.obstacles] + ["target"]
     chain_xyz = rep.xpos[:, [body(n) for n in chain]]
-    chain_xyz[:, 0, 2] = sto.world.BASE_HEIGHT  # the base body sits on the floor: draw its top
+    chain_xyz[:, 0, 2] = world.BASE_HEIGHT  # the base body sits on the floor: draw its top
     return rerun_io.DeployView(
         name=f"{scene.name}_{method}",
         scene=scene,
@@ -213,7 +212,7 @@ def deploy_view(scene, method, rep, initial, model, row):
         objects={n: (rep.xpos[:, body(n)], rep.xquat[:, body(n)]) for n in objects},
         waypoints=initial.waypoints,
         labels=initial.labels,
-        base_radius=sto.world.BASE_RADIUS,
+        base_radius=world.BASE_RADIUS,
         info=(
             f"{scene.name} ({scene.condition}), {method.upper()}: "
             f"{'success' if row['success'] else 'failure'}\n"

@@ -111,7 +111,8 @@ class Problem:
         self.obstacle_of_geom = np.full(m.ngeom, -1)
         for k, b in enumerate(obstacle_bodies):
             self.obstacle_of_geom[m.geom_bodyid == b] = k
-        self.robot_q0 = self.qpos(self.state0)[self.robot_qadr].copy()
+        self.qpos0 = self.qpos(self.state0).copy()
+        self.robot_q0 = self.qpos0[self.robot_qadr]
 
     def qpos(self, states: np.ndarray) -> np.ndarray:
         """qpos from full-physics states (..., nstate): time is first, then qpos."""
@@ -140,11 +141,12 @@ class Problem:
         d = pinch - target
         return np.column_stack([np.hypot(d[:, 0], d[:, 1]), np.abs(d[:, 2])])
 
-    def successes(self, final_qpos: np.ndarray) -> np.ndarray:
+    def successes(self, final_qpos: np.ndarray, pinch: np.ndarray | None = None) -> np.ndarray:
         """(n,) bool per final qpos row (n, nq): the target in the pre-grasp region and no
-        object off the table."""
+        object off the table. `pinch`: the rows' pinch sites (n, 3), if already known."""
         q = np.atleast_2d(final_qpos)
-        err = self.target_error(self.pinch(q), q[:, self.target_qadr : self.target_qadr + 3])
+        pinch = self.pinch(q) if pinch is None else pinch
+        err = self.target_error(pinch, q[:, self.target_qadr : self.target_qadr + 3])
         return (
             (err[:, 0] <= PREGRASP_RADIUS) & (err[:, 1] <= PREGRASP_HEIGHT) & (self.dropped(q) == 0)
         )
@@ -182,13 +184,12 @@ class Problem:
         """|change of height| [m] of every obstacle's centre from the start state (tipping
         or lifting), (n, obstacles)."""
         z = self.obstacle_qadr + 2
-        return np.abs(np.atleast_2d(qpos)[:, z] - self.qpos(self.state0)[z])
+        return np.abs(np.atleast_2d(qpos)[:, z] - self.qpos0[z])
 
     def displacement(self, qpos: np.ndarray) -> np.ndarray:
         """Planar displacement [m] of every obstacle from the start state, (n, obstacles)."""
-        q0 = self.qpos(self.state0)
         adr = self.obstacle_qadr[:, None] + np.arange(2)[None, :]  # (obstacles, 2)
-        return np.linalg.norm(np.atleast_2d(qpos)[:, adr] - q0[adr], axis=-1)
+        return np.linalg.norm(np.atleast_2d(qpos)[:, adr] - self.qpos0[adr], axis=-1)
 
     def dropped(self, qpos: np.ndarray) -> np.ndarray:
         """Objects fallen off or below the table per qpos row, (n,) counts."""
@@ -212,7 +213,8 @@ def uniform_steps(params: StoParams) -> np.ndarray:
 def rollout_costs(
     problem: Problem, points: np.ndarray, steps: np.ndarray, params: StoParams, runner
 ) -> tuple:
-    """Costs (K,) of control sequences (K, points, 9) and their final qpos (K, nq)."""
+    """Costs (K,) of control sequences (K, points, 9), their final qpos (K, nq) and
+    whether each succeeded (K,)."""
     ctrl = problem.controls(points, steps)
     k = len(points)
     states, _ = runner.rollout(
@@ -244,7 +246,7 @@ def rollout_costs(
         + params.w_effort * np.sum(points**2, axis=(1, 2))
     )
     cost[bad] = np.inf
-    return cost, final
+    return cost, final, problem.successes(final, pinch) & ~bad
 
 
 def optimise(
@@ -271,11 +273,11 @@ def optimise(
     )
     step_size = 1.0  # adapted: x grow after an improvement (at most 1), x shrink after none
     best = np.clip(np.asarray(init_points, float), problem.ctrl_lo, problem.ctrl_hi)
-    cost, final = rollout_costs(problem, best[None], steps, params, runner)
-    best_cost, best_final = float(cost[0]), final[0]
+    cost, _, ok = rollout_costs(problem, best[None], steps, params, runner)
+    best_cost = float(cost[0])
     history = [best_cost]
     stale, it = 0, 0
-    success = problem.success(best_final)
+    success = bool(ok[0])
     while (
         not success
         and it < params.iterations
@@ -286,12 +288,11 @@ def optimise(
         candidates = best[None] + rng.normal(size=(params.samples, *best.shape)) * (
             step_size * scale
         )
-        cost, final = rollout_costs(problem, candidates, steps, params, runner)
-        ok = problem.successes(final)
+        cost, _, ok = rollout_costs(problem, candidates, steps, params, runner)
         # A successful rollout ends the search (the cheapest of them); else the cheapest.
         k = int(np.argmin(np.where(ok, cost, np.inf))) if ok.any() else int(np.argmin(cost))
         if ok[k] or cost[k] < best_cost:
-            best, best_cost, best_final = candidates[k], float(cost[k]), final[k]
+            best, best_cost = candidates[k], float(cost[k])
             stale = 0
             step_size = min(1.0, step_size * params.grow)
         else:
