@@ -102,20 +102,35 @@ stages:
           x: reference
           y: participant
   deploy:
-    cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --quiet
+    # Progress on stderr (no --quiet): a line every 10 s under dvc repro.
+    cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --cache data/deploy_cache
     deps:
       - models
       - pipeline/core
       - pipeline/deploy
-      - pipeline/train/adapter.py
+      # train/adapter.py imports train/run.py, which imports ingest/run.py
+      - pipeline/train
+      - pipeline/ingest
+      - pipeline/mcap_io.py
+      - pipeline/dataset.py
+      - pipeline/parallel.py
       - pipeline/rerun_io.py
       - pipeline/schemas.py
+      - pipeline/params.py
+      - pipeline/atomic.py
+      - pipeline/errors.py
     params:
       - deploy
     outs:
       - data/deployed
       - logs/deploy.rrd
+      # Finished runs, keyed by everything a result depends on: kept between runs.
+      - data/deploy_cache:
+          persist: true
+          cache: false
       - reports/robot.md:
+          cache: false
+      - reports/robot_success.png:
           cache: false
     metrics:
       - reports/robot.json:

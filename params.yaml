@@ -47,17 +47,30 @@ deploy:
     - generalisation_2_5
     - generalisation_2_7
     - generalisation_2_9
-  # Scenes per condition: the first ones of the seeded sequence (the paper used 100; a
-  # 100-scene run of all four takes about half an hour here, see README).
-  scenes: 20
+  # Scenes per condition: the first ones of the seeded sequence (the paper used 100: see the
+  # README for the full sweep and how to run it on a Ray cluster).
+  scenes: 8
   seed: 7
   # Whose models plan HLP's initialisation.
   mode: corrected
   fold: 0
-  # The optimiser: rollouts per iteration, stop rules, noise (fraction of the control range).
+  # hlp and sto run the same optimiser; line is the straight line without it (the floor).
+  methods:
+    - hlp
+    - sto
+    - line
+  # The optimiser (the lineage's settings, docs/decisions.md): rollouts per iteration, stop
+  # rules, noise (fraction of each control's half range), update rule (greedy | softmax).
   samples: 16
-  iterations: 30
-  patience: 10
-  time_limit: 60.0
+  iterations: 40
+  patience: 15
+  time_limit: 180.0
   noise: 0.3
+  update: greedy
+  # Runs at once on Ray (0: in this process), rollout threads per run, a cluster's address.
+  workers: 2
+  threads: 1
+  ray_address: null
   rerun_scenes: 2
+  # Generalisation I scenes of the immovable-obstacle and free-corridor checks.
+  power_scenes: 20

@@ -117,18 +117,35 @@ def _deploy(args: argparse.Namespace) -> int:
         values["scenes"] = args.scenes
     if args.conditions:
         values["conditions"] = args.conditions
+    if args.workers is not None:
+        values["workers"] = args.workers
     params = DeployParams.from_dict(values)
-    report = run(args.models, args.out, args.reports, params, rrd=args.rrd, quiet=args.quiet)
+    report = run(
+        args.models,
+        args.out,
+        args.reports,
+        params,
+        rrd=args.rrd,
+        quiet=args.quiet,
+        cache_dir=args.cache,
+    )
     for condition, methods in report["table"].items():
         print(
             f"deploy [{condition}]: "
             + ", ".join(
-                f"{m} {r['success_rate']:.0%} total {r['total_s'] or float('nan'):.2f} s"
+                f"{m} strict {r['strict_success_rate']:.0%} (success {r['success_rate']:.0%})"
+                + (f" total {r['total_s']:.2f} s" if r["total_s"] is not None else "")
                 for m, r in methods.items()
             ),
             file=sys.stderr,
         )
-    print(f"deploy: {report['seconds']:.1f} s", file=sys.stderr)
+    for name, check in report["power"].items():
+        print(f"deploy power [{name}]: {check['summary']}", file=sys.stderr)
+    sweep = report["sweep"]
+    print(
+        f"deploy: {sweep['ran']} runs, {sweep['cached']} from the cache; {report['seconds']:.1f} s",
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -205,6 +222,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", default="params.yaml", help="params file (section 'deploy')")
     p.add_argument("--scenes", type=int, default=None, help="override deploy.scenes")
     p.add_argument("--conditions", nargs="+", default=None, help="override deploy.conditions")
+    p.add_argument("--workers", type=int, default=None, help="override deploy.workers (0: no Ray)")
+    p.add_argument(
+        "--cache", default="data/deploy_cache", help="finished runs, reused by later sweeps"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_deploy)
 

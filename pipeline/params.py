@@ -143,6 +143,7 @@ class TrainParams:
 
 
 CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
+METHODS = ("hlp", "sto", "line")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -155,39 +156,64 @@ class DeployParams:
             run is a prefix of a larger one).
         seed: seeds the scene generators and the optimiser's noise.
         mode, fold: whose trained models plan HLP's initialisation.
-        samples, iterations, patience, time_limit [s], noise: the optimiser (sto.StoParams).
-        rerun_scenes: scenes per condition drawn in logs/deploy.rrd, both methods.
+        methods: of 'hlp', 'sto', 'line'.
+        samples, iterations, patience, time_limit [s], noise, update ('greedy' |
+            'softmax'): the optimiser (sto.StoParams).
+        workers: runs at once (Ray; 0: in this process); threads: rollout threads per run;
+        ray_address: an existing Ray cluster (null: a local one).
+        rerun_scenes: scenes per condition drawn in logs/deploy.rrd, every method.
+        power_scenes: Generalisation I scenes of the immovable-obstacle and free-corridor
+            checks.
     """
 
     conditions: tuple[str, ...] = CONDITIONS
-    scenes: int = 20
+    scenes: int = 8
     seed: int = 7
     mode: str = "corrected"
     fold: int = 0
+    methods: tuple[str, ...] = METHODS
     samples: int = 16
-    iterations: int = 30
-    patience: int = 10
-    time_limit: float = 60.0
+    iterations: int = 40
+    patience: int = 15
+    time_limit: float = 180.0
     noise: float = 0.3
+    update: str = "greedy"
+    workers: int = 2
+    threads: int = 1
+    ray_address: str | None = None
     rerun_scenes: int = 2
+    power_scenes: int = 20
 
     def __post_init__(self):
-        object.__setattr__(self, "conditions", tuple(self.conditions))
-        unknown = sorted(set(self.conditions) - set(CONDITIONS))
-        if unknown or not self.conditions:
-            raise ParamsError(f"deploy.conditions {unknown or '[]'}; valid: {list(CONDITIONS)}")
+        for name in ("conditions", "methods"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        for name, valid in (("conditions", CONDITIONS), ("methods", METHODS)):
+            values = getattr(self, name)
+            unknown = sorted(set(values) - set(valid))
+            if unknown or not values:
+                raise ParamsError(f"deploy.{name} {unknown or '[]'}; valid: {list(valid)}")
         if self.mode not in ("reference", "corrected"):
             raise ParamsError(f"deploy.mode {self.mode!r}; valid: ['corrected', 'reference']")
-        for name in ("scenes", "samples", "iterations", "patience"):
+        if self.update not in ("greedy", "softmax"):
+            raise ParamsError(f"deploy.update {self.update!r}; valid: ['greedy', 'softmax']")
+        for name in ("scenes", "samples", "iterations", "patience", "threads"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ParamsError(f"deploy.{name} must be an integer >= 1, got {value!r}")
-        for name in ("fold", "rerun_scenes"):
+        for name in ("fold", "rerun_scenes", "power_scenes", "seed", "workers"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 0:
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ParamsError(f"deploy.{name} must be an integer >= 0, got {value!r}")
+        for name in ("time_limit", "noise"):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                raise ParamsError(f"deploy.{name} must be a number, got {value!r}")
         if not (self.time_limit > 0 and 0 < self.noise <= 1):
             raise ParamsError("deploy.time_limit must be > 0 and deploy.noise in (0, 1]")
+        if self.ray_address is not None and not isinstance(self.ray_address, str):
+            raise ParamsError(
+                f"deploy.ray_address must be a string or null, got {self.ray_address!r}"
+            )
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> DeployParams:

@@ -22,7 +22,6 @@ import rerun.blueprint as rrb
 
 from pipeline.atomic import atomic_file
 from pipeline.dataset import BODIES
-from pipeline.deploy.scenes import TARGET_HEIGHT, TARGET_RADIUS
 
 APP_ID = "hlp"
 ARM_JOINTS = ("shoulder", "elbow", "wrist", "hand")
@@ -77,7 +76,7 @@ class TrialTracks:
     arm_joints: tuple[str, ...] = ARM_JOINTS
 
 
-def _save(path: str | Path, blueprint: rrb.Blueprint, log) -> None:
+def save_recording(path: str | Path, blueprint: rrb.Blueprint, log) -> None:
     """Write a recording atomically: `log(rec)` logs into a stream saved at `path`."""
     path = Path(path)
     with atomic_file(path) as tmp:
@@ -266,7 +265,7 @@ def _log_overlay(rec: rr.RecordingStream, trial: TrialTracks, overlay: DemoOverl
 
 def save_demos(path: str | Path, demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
     """Write one .rrd of segmented demos (scene, arm, gaps, keypoints, decisions, angles)."""
-    _save(path, _demo_blueprint([t for t, _ in demos]), lambda rec: _log_demos(rec, demos))
+    save_recording(path, _demo_blueprint([t for t, _ in demos]), lambda rec: _log_demos(rec, demos))
 
 
 def show_demos(demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
@@ -334,7 +333,7 @@ def save_trials(path: str | Path, trials: list[TrialTracks]) -> None:
         for trial in trials:
             _log_trial(rec, trial)
 
-    _save(path, _blueprint(trials), log)
+    save_recording(path, _blueprint(trials), log)
 
 
 _SUMMARY_LINE = re.compile(
@@ -398,7 +397,7 @@ def save_training(
         ),
         collapse_panels=False,
     )
-    _save(path, blueprint, lambda rec: _log_training(rec, scores, histograms))
+    save_recording(path, blueprint, lambda rec: _log_training(rec, scores, histograms))
 
 
 def _log_training(rec, scores: list[LearnerScores], histograms: list[FeatureHistogram]):
@@ -471,7 +470,7 @@ def save_plans(path: str | Path, views: list[PlanView]) -> None:
         for v in views:
             _log_plan(rec, v)
 
-    _save(path, rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False), log)
+    save_recording(path, rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False), log)
 
 
 def _flip(xz: np.ndarray) -> np.ndarray:
@@ -556,150 +555,3 @@ def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
         rr.TextDocument(v.text, media_type="text/markdown"),
         static=True,
     )
-
-
-@dataclasses.dataclass(frozen=True)
-class DeployView:
-    """One robot run for logs/deploy.rrd, in MuJoCo's world frame (x right, y away from the
-    robot, z up; drawn as is).
-
-    Attributes:
-        scene: the RobotScene (table, screens, object sizes).
-        time: simulated time [s], (n,).
-        arm: (n, k, 3) positions of the robot's chain, base to hand [m].
-        fingers: (n, 3, 3) finger tip positions [m].
-        objects: name -> (positions (n, 3) [m], quaternions (n, 4) w, x, y, z).
-        waypoints: (m, 3) the initial sequence's end-effector waypoints [m]; labels (m,).
-    """
-
-    name: str
-    scene: object
-    time: np.ndarray
-    arm: np.ndarray
-    fingers: np.ndarray
-    objects: dict[str, tuple[np.ndarray, np.ndarray]]
-    waypoints: np.ndarray
-    labels: list[str]
-    info: str
-    base_radius: float = 0.2  # m; the base is drawn as a cylinder up to arm[:, 0]
-
-
-def save_deploy(path: str | Path, views: list[DeployView]) -> None:
-    """logs/deploy.rrd: per scene and method, the robot, objects and target over simulated
-    time (timeline `sim_time`), the waypoints of the initial sequence, the outcome as text."""
-    tabs = [
-        rrb.Horizontal(
-            rrb.Spatial3DView(
-                origin=f"deploy/{v.name}",
-                name=v.name,
-                eye_controls=rrb.EyeControls3D(
-                    position=(1.1, -0.9, 1.7), look_target=(0.0, 0.2, 0.75), eye_up=(0, 0, 1)
-                ),
-            ),
-            rrb.TextDocumentView(origin=f"deploy/{v.name}/info", name="outcome"),
-            column_shares=[4, 1],
-            name=v.name,
-        )
-        for v in views
-    ]
-
-    def log(rec):
-        for v in views:
-            _log_deploy(rec, v)
-
-    blueprint = rrb.Blueprint(
-        rrb.Tabs(*tabs), rrb.TimePanel(timeline="sim_time"), collapse_panels=False
-    )
-    _save(path, blueprint, log)
-
-
-def _log_deploy(rec: rr.RecordingStream, v: DeployView) -> None:
-    root, s = f"deploy/{v.name}", v.scene
-    w, d, h = s.table_width, s.table_depth, s.table_height
-    rec.log(f"{root}/info", rr.TextDocument(v.info), static=True)
-    rec.log(
-        f"{root}/table",
-        rr.Boxes3D(
-            centers=[(0, d / 2, h / 2)],
-            half_sizes=[(w / 2, d / 2, h / 2)],
-            colors=[COLORS["table"]],
-            fill_mode="solid",
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{root}/screens",
-        rr.Boxes3D(
-            centers=[(-w / 2, d / 2, h + 0.065), (w / 2, d / 2, h + 0.065), (0, d, h + 0.065)],
-            half_sizes=[(0.01, d / 2, 0.065), (0.01, d / 2, 0.065), (w / 2, 0.01, 0.065)],
-            colors=[COLORS["boundary"]] * 3,
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{root}/waypoints",
-        rr.Points3D(v.waypoints, labels=v.labels, colors=COLORS["keypoint"], radii=0.012),
-        static=True,
-    )
-    rec.log(
-        f"{root}/waypoints/path",
-        rr.LineStrips3D([v.waypoints], colors=[COLORS["keypoint"]], radii=0.003),
-        static=True,
-    )
-    shapes = {o.name: o for o in s.obstacles}
-    for k, t in enumerate(v.time):
-        rec.set_time("sim_time", duration=float(t))
-        rec.log(
-            f"{root}/robot/arm",
-            rr.LineStrips3D([v.arm[k]], colors=[COLORS["arm"]], radii=0.03),
-        )
-        top = v.arm[k, 0]
-        rec.log(
-            f"{root}/robot/base",
-            rr.Cylinders3D(
-                centers=[(top[0], top[1], top[2] / 2)],
-                lengths=[top[2]],
-                radii=[v.base_radius],
-                colors=[(90, 90, 90, 255)],
-                fill_mode="solid",
-            ),
-        )
-        hand = v.arm[k, -1]
-        rec.log(
-            f"{root}/robot/fingers",
-            rr.LineStrips3D(
-                [[hand, tip] for tip in v.fingers[k]], colors=[COLORS["arm"]], radii=0.01
-            ),
-        )
-        for name, (pos, quat) in v.objects.items():
-            q = rr.Quaternion(xyzw=np.roll(quat[k], -1))
-            o = shapes.get(name)
-            if o is None:  # the target can
-                entity = rr.Cylinders3D(
-                    centers=[pos[k]],
-                    lengths=[TARGET_HEIGHT],
-                    radii=[TARGET_RADIUS],
-                    quaternions=[q],
-                    colors=[COLORS["target"]],
-                    fill_mode="solid",
-                )
-            elif o.shape == "cylinder":
-                entity = rr.Cylinders3D(
-                    centers=[pos[k]],
-                    lengths=[o.height],
-                    radii=[o.width / 2],
-                    quaternions=[q],
-                    colors=[COLORS["obstacle"]],
-                    fill_mode="solid",
-                    labels=[name],
-                )
-            else:
-                entity = rr.Boxes3D(
-                    centers=[pos[k]],
-                    half_sizes=[(o.width / 2, o.depth / 2, o.height / 2)],
-                    quaternions=[q],
-                    colors=[COLORS["obstacle"]],
-                    fill_mode="solid",
-                    labels=[name],
-                )
-            rec.log(f"{root}/objects/{name}", entity)

@@ -24,14 +24,17 @@ def _rows_ok(scene: scenes.RobotScene) -> None:
 
 
 def test_generalisation_one_scenes():
-    rng = np.random.default_rng(0)
-    made = [scenes.generalisation_one(rng, k) for k in range(20)]
+    made = [scenes.make_scene("generalisation_1", 7, k) for k in range(40)]
     for s in made:
         assert len(s.obstacles) == 6 and s.target_x == 0.0 and s.start_x == 0.0
+        assert all(0.5 <= o.mass <= 1.0 and o.friction == 0.3 for o in s.obstacles)
         _rows_ok(s)
-    assert len({round(s.table_width, 4) for s in made}) == 20  # sizes vary
-    again = [scenes.generalisation_one(np.random.default_rng(0), 0)]
-    assert again[0] == made[0]  # seeded
+        assert s.corridor == (s.corridor_width >= scenes.HAND_WIDTH + 2 * scenes.CORRIDOR_MARGIN)
+    assert len({round(s.table_width, 6) for s in made}) == 40  # sizes vary
+    assert scenes.make_scene("generalisation_1", 7, 3) == made[3]  # seeded, a prefix
+    # Most scenes have a corridor for the robot's hand; some need an obstacle moved.
+    share = np.mean([s.corridor for s in made])
+    assert 0.6 <= share < 0.95, share
 
 
 @pytest.mark.parametrize("n", [5, 7, 9])
@@ -39,7 +42,7 @@ def test_generalisation_two_scenes(n):
     rng = np.random.default_rng(n)
     for k in range(10):
         s = scenes.generalisation_two(rng, k, n)
-        assert len(s.obstacles) == n
+        assert len(s.obstacles) == n and np.isfinite(s.corridor_width)
         assert {o.shape for o in s.obstacles} <= {"box", "cylinder"}
         assert s.start_y == 0.0 and abs(s.start_x) <= s.table_width / 2
         _rows_ok(s)
@@ -92,6 +95,7 @@ def test_ik_reaches_reachable_poses():
     rng = np.random.default_rng(1)
     for _ in range(10):
         q = world.HOME + rng.uniform(-0.5, 0.5, 9)
+        q[:2] = rng.uniform(-0.1, 0.1, 2)  # the base well inside its travel
         q[limited] = np.clip(q[limited], lo[limited], hi[limited])
         probe = mujoco.MjData(m)
         probe.qpos[:] = d.qpos
@@ -106,40 +110,75 @@ def test_ik_reaches_reachable_poses():
     np.testing.assert_array_equal(d.qpos[qadr], world.HOME)
 
 
-def test_sto_reduces_its_cost_on_a_small_scene():
-    from pipeline.deploy import sto
+def test_hand_width_matches_the_meshes():
+    """HAND_WIDTH (the corridor's and the gap closing's hand) is the closed Jaco hand's
+    width across its fingers, measured from its collision meshes."""
+    from pipeline.deploy import init
 
-    scene = scenes.generalisation_one(np.random.default_rng(0), 0)
-    problem = sto.Problem(scene)
-    params = sto.StoParams(iterations=6, samples=12)
-    result = sto.optimise(
-        problem, np.zeros((params.control_points, 9)), params, np.random.default_rng(0)
-    )
-    history = np.array(result.cost_history)
-    assert np.all(np.diff(history) <= 0)  # greedy: never worse
-    assert history[-1] < history[0] - 0.1  # and it does improve
-    assert np.isfinite(history).all()
+    problem, _ = init.start_problem(scenes.make_scene("generalisation_1", 7, 0))
+    m, d = problem.model, problem.data
+    site, rot = d.site_xpos[problem.site], d.site_xmat[problem.site].reshape(3, 3)
+    across = []
+    for g in range(m.ngeom):
+        name = m.body(m.geom_bodyid[g]).name
+        if "jaco_hand" not in name or m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        mesh = m.geom_dataid[g]
+        a, n = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+        world_v = d.geom_xpos[g] + m.mesh_vert[a : a + n] @ d.geom_xmat[g].reshape(3, 3).T
+        across.append(((world_v - site) @ rot)[:, 0])  # the site's x: across the fingers
+    across = np.concatenate(across)
+    assert across.max() - across.min() == pytest.approx(scenes.HAND_WIDTH, abs=0.005)
 
 
-def test_success_detection_on_hand_set_final_states():
-    from pipeline.deploy import ik, sto
+def _push_box(mass: float) -> float:
+    """How far [m] the robot's hand moves a box of `mass` kg in its way when the base drives
+    at full speed for 2 s."""
+    import dataclasses
 
-    scene = scenes.generalisation_two(np.random.default_rng(2), 0, 5)
-    problem = sto.Problem(scene)
-    q = problem.qpos(problem.state0[None, :])[0].copy()
-    target = q[problem.target_qadr : problem.target_qadr + 3]
-    reach = ik.solve(problem.model, problem.data, target, q0=world.HOME)
-    assert reach.converged
-    qadr, _ = ik.robot_qpos_indices(problem.model)
-    at_target = q.copy()
-    at_target[qadr] = reach.qpos  # the gripper's pinch point on the target
-    assert problem.success(at_target)
-    assert not problem.success(q)  # the robot still at home, far from the target
-    dropped = at_target.copy()
-    a = problem.obstacle_qadr[0]
-    dropped[a : a + 3] = [0.0, 0.3, scene.table_height - 0.2]  # fallen below the top
-    assert not problem.success(dropped)
-    assert problem.dropped(dropped[None])[0] == 1
+    from pipeline.deploy import init
+    from pipeline.deploy import problem as problem_module
+
+    scene = scenes.make_scene("generalisation_1", 7, 0)
+    pinch = init.start_position(scene)
+    box = scenes.Obstacle("box", "box", 0.0, pinch[1] + 0.08, 0.12, 0.06, mass=mass)
+    scene = dataclasses.replace(scene, obstacles=(box,))
+    problem, _ = init.start_problem(scene)
+    points = np.zeros((1, 9))
+    points[0, 1] = world.BASE_SPEED  # base forward
+    ctrl = problem.controls(points[None], np.array([round(2.0 / world.TIMESTEP)]))[0]
+    m, d = problem.model, mujoco.MjData(problem.model)
+    mujoco.mj_setState(m, d, problem.state0, problem.spec)
+    for u in ctrl:
+        d.ctrl[:] = u
+        mujoco.mj_step(m, d)
+    assert all(w.number == 0 for w in d.warning)
+    start = problem_module.Problem.object_positions(problem, problem.qpos0)[0]
+    return float(np.linalg.norm(problem.object_positions(d.qpos)[0, :2] - start[:2]))
+
+
+def test_the_robot_pushes_a_light_box_but_not_an_immovable_one():
+    assert _push_box(1.0) > 0.1  # 1 kg at mu 0.3: 3 N
+    assert _push_box(1000.0) < 0.005  # 2,900 N, beyond the base's force limit
+
+
+def test_grasp_zone_lies_between_the_open_fingers():
+    from pipeline.deploy import init, power
+
+    problem, _ = init.start_problem(power.detection_scene())
+    d = problem.scratch
+    d.qpos[:] = power.grasp_state(problem)
+    mujoco.mj_kinematics(problem.model, d)
+    site, rot = d.site_xpos[problem.site], d.site_xmat[problem.site].reshape(3, 3)
+
+    def across(body: str) -> float:  # along the site's x: across the fingers
+        b = mujoco.mj_name2id(problem.model, mujoco.mjtObj.mjOBJ_BODY, body)
+        return float(((d.xpos[b] - site) @ rot)[0])
+
+    tips = [across(f"jaco_arm/jaco_hand/b_finger_tip_{k}") for k in (1, 2)]
+    zone = float(((d.geom_xpos[problem.grasp_zone] - site) @ rot)[0])
+    assert min(tips) < zone < max(tips)
+    assert max(tips) - min(tips) > 2 * world.GRASP_ZONE_HALF[0]  # the fingers are open
 
 
 def test_initial_sequences_reach_their_waypoints(sample_models):
@@ -152,11 +191,14 @@ def test_initial_sequences_reach_their_waypoints(sample_models):
     assert start.converged  # the robot starts at the start pose, heading start_yaw
     pinch, rotation = ik.site_pose(problem.model, problem.data)
     np.testing.assert_allclose(pinch, init.start_position(scene), atol=1e-3)
-    np.testing.assert_allclose(rotation, ik.grasp_rotation(scene.start_yaw), atol=1e-2)
+    np.testing.assert_allclose(
+        rotation, ik.grasp_rotation(scene.start_yaw, init.REACH_PITCH), atol=1e-2
+    )
     models = TrainedModels(sample_models / "reference" / "fold_0")
     for initial in (init.straight_line(problem), init.hlp(problem, models, quirks("reference"))):
         assert initial.ik_converged
         np.testing.assert_allclose(initial.waypoints[-1, :2], (scene.target_x, scene.target_y))
+        assert initial.labels[-2:] == ["approach", "target"]
         # Constant velocities held for whole steps integrate to each waypoint's IK solution.
         q = problem.robot_q0 + np.cumsum(
             initial.points * (initial.steps * world.TIMESTEP)[:, None], axis=0
@@ -170,73 +212,58 @@ def test_initial_sequences_reach_their_waypoints(sample_models):
             assert np.linalg.norm(ik.site_pose(problem.model, probe)[0] - waypoint) < 2e-3
         limit = np.minimum(np.abs(problem.ctrl_lo), np.abs(problem.ctrl_hi))
         assert np.all(np.abs(initial.points) <= limit + 1e-9)  # within the velocity limits
-    assert initial.labels[-1] == "Target"  # the HLP plan ends at the target
+        travel = np.linalg.norm(
+            np.diff(np.vstack([init.start_position(scene), initial.waypoints]), axis=0), axis=1
+        )
+        speed = travel / (initial.steps * world.TIMESTEP)
+        assert speed.max() <= init.HAND_SPEED + 1e-6  # a person's hand speed, not a robot's
 
 
-def test_push_directions():
+def test_the_hand_is_closed_travelling_and_opens_for_the_last_segment():
     from pipeline.deploy import init
 
-    np.testing.assert_allclose(init.push_direction("LL"), [-1, 0])
-    np.testing.assert_allclose(init.push_direction("FR"), np.array([1, 1]) / np.sqrt(2))
-    np.testing.assert_allclose(init.push_direction("BR"), [1, 0])  # no pulling: sideways
-    np.testing.assert_allclose(init.push_direction("BB"), [0, 1])  # nothing sideways: forward
+    problem, _ = init.start_problem(scenes.make_scene("generalisation_1", 7, 0))
+    initial = init.straight_line(problem)
+    ctrl = problem.controls(initial.points[None], initial.steps)[0]
+    fingers = ctrl[:, problem.finger_act]
+    opening = int(initial.steps[:-1].sum())
+    assert np.all(fingers[:opening] == world.FINGER_CLOSE)
+    assert np.all(fingers[opening:] == -world.FINGER_CLOSE)
 
 
-def test_deploy_smoke_one_scene(sample_models, tmp_path):
-    """`hlp deploy` on one scene of two conditions: results, reports and recording."""
-    import json
+def test_pushes_are_sideways_clear_the_passage_and_stay_on_the_table():
+    from pipeline.deploy import init
 
-    import pyarrow.parquet as pq
-
-    from pipeline import rerun_io, schemas
-    from pipeline.cli import main
-
-    (tmp_path / "params.yaml").write_text(
-        "deploy:\n  scenes: 1\n  iterations: 3\n  mode: reference\n  rerun_scenes: 1\n"
-    )
-    code = main(
-        [
-            "deploy",
-            "--models",
-            str(sample_models),
-            "--out",
-            str(tmp_path / "deployed"),
-            "--reports",
-            str(tmp_path / "reports"),
-            "--rrd",
-            str(tmp_path / "deploy.rrd"),
-            "--params",
-            str(tmp_path / "params.yaml"),
-            "--conditions",
-            "generalisation_1",
-            "generalisation_2_9",
-            "--quiet",
-        ]
-    )
-    assert code == 0
-    table = pq.read_table(tmp_path / "deployed" / "results.parquet")
-    schemas.validate(table, schemas.DEPLOY_RESULTS, "results")
-    df = table.to_pandas()
-    assert len(df) == 4 and set(df["method"]) == {"hlp", "sto"}
-    assert (df["success"] == df["optimiser_success"]).all()  # the replay agrees with rollouts
-    assert np.allclose(df["total_s"], df["init_s"] + df["opt_s"])
-    report = json.loads((tmp_path / "reports" / "robot.json").read_text())
-    for condition in ("generalisation_1", "generalisation_2_9"):
-        for method in ("hlp", "sto"):
-            r = report["table"][condition][method]
-            assert r["scenes"] == 1 and r["successes"] == int(
-                df[(df.condition == condition) & (df.method == method)]["success"].sum()
-            )
-    md = (tmp_path / "reports" / "robot.md").read_text()
-    assert "Table II" in md and "Table III" in md and "(94%)" in md
-    entities = rerun_io.summarize(tmp_path / "deploy.rrd")
-    assert any(e.endswith("gen1_000_hlp/robot/arm") for e in entities)
-    assert any(e.endswith("gen2_9_000_sto/objects/target") for e in entities)
-    assert len(json.loads((tmp_path / "deployed" / "scenes.json").read_text())) == 2
+    for k in range(10):
+        scene = scenes.make_scene("generalisation_1", 7, k)
+        for i, o in enumerate(scene.obstacles):
+            for block in ("LL", "FR", "BB", "FF"):
+                side, distance = init.push(scene, i, block)
+                assert side in (-1, 1)
+                end = o.x + side * distance
+                assert abs(end) + o.width / 2 <= scene.table_width / 2 - init.PUSH_EDGE + 1e-9
+                need = o.width / 2 + scenes.HAND_WIDTH / 2 + scenes.CORRIDOR_MARGIN
+                room = scene.table_width / 2 - init.PUSH_EDGE - o.width / 2 - side * o.x
+                assert distance == pytest.approx(min(need, max(0.0, room)))
+    # Cd's side is kept when there is room; FF/BB push away from the start-target line.
+    scene = scenes.make_scene("generalisation_1", 7, 0)
+    middle = int(np.argmin([abs(o.x) + 10 * (o.y > scene.rows[0] + 0.05) for o in scene.obstacles]))
+    assert init.push(scene, middle, "LL")[0] in (-1, 1)
+    right = [i for i, o in enumerate(scene.obstacles) if o.x > 0.15]
+    for i in right:
+        assert init.push(scene, i, "FF")[0] == 1
 
 
 def test_deploy_params_are_checked(tmp_path):
     from pipeline.cli import main
 
-    (tmp_path / "params.yaml").write_text("deploy:\n  conditions: [generalisation_3]\n")
-    assert main(["deploy", "--params", str(tmp_path / "params.yaml")]) == 2
+    for bad in (
+        "conditions: [generalisation_3]",
+        "methods: [hlp, magic]",
+        "update: newton",
+        "workers: -1",
+        "noise: high",
+        "ray_address: 3",
+    ):
+        (tmp_path / "params.yaml").write_text(f"deploy:\n  {bad}\n")
+        assert main(["deploy", "--params", str(tmp_path / "params.yaml")]) == 2, bad

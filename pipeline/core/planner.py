@@ -95,9 +95,10 @@ def new_location(rect_bl: np.ndarray, block: str, alpha: float = g.ALPHA) -> np.
     return np.array([bx + bw / 2, by + bh / 2, bw, bh])
 
 
-def _candidates(labels, scores, rows, row: int) -> np.ndarray:
-    """Accepted indices of one row, or the best-scored one if none is (§8 step 1)."""
-    idx = np.flatnonzero(rows == row)
+def _candidates(labels, scores, rows, row: int, open_=None) -> np.ndarray:
+    """Accepted indices of one row, or the best-scored one if none is (§8 step 1); only
+    elements with `open_` (default: all) are candidates."""
+    idx = np.flatnonzero((rows == row) & (True if open_ is None else open_))
     if len(idx) == 0:
         return idx
     accepted = idx[labels[idx] == 1]
@@ -111,14 +112,20 @@ def plan(
     start_config,
     start_joints: dict[str, np.ndarray],
     quirks: Quirks,
+    min_gap_width: float = 0.0,
 ) -> Plan:
-    """Plan a reach (§8): candidates, path classification, keypoints, arm, selection."""
+    """Plan a reach (§8): candidates, path classification, keypoints, arm, selection.
+
+    Gaps narrower than `min_gap_width` [m] are closed (never candidates): a robot's scene
+    abstraction for a hand wider than a person's; the learned models are unchanged.
+    """
     gap_labels, gap_scores = models.gaps(ts.gap_features(scene))
     obj_labels, obj_scores = models.objects(ts.object_features(scene))
     gaps_c = ts.gaps_c(scene)
+    open_gaps = gaps_c[:, 2] >= min_gap_width
     rows = []
     for r in (0, 1):
-        gaps = _candidates(gap_labels, gap_scores, scene.gap_row, r)
+        gaps = _candidates(gap_labels, gap_scores, scene.gap_row, r, open_gaps)
         objs = _candidates(obj_labels, obj_scores, scene.obstacle_row, r)
         rows.append(
             [Element("gap", int(i), gaps_c[i]) for i in gaps]

@@ -14,6 +14,8 @@ import numpy as np
 
 from pipeline.deploy.world import EE_SITE, ROBOT_JOINTS
 
+BASE_WEIGHT = 3.0  # a base joint's motion against an arm joint's, in the weighted IK
+
 
 @dataclasses.dataclass(frozen=True)
 class IkResult:
@@ -30,15 +32,17 @@ def robot_qpos_indices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     return model.jnt_qposadr[ids], model.jnt_dofadr[ids]
 
 
-def grasp_rotation(yaw: float) -> np.ndarray:
+def grasp_rotation(yaw: float, pitch: float = 0.0) -> np.ndarray:
     """The pinch site's rotation (3, 3) for a side grasp of an upright cylinder.
 
-    The fingers point horizontally along the heading `yaw` [rad] (0: +y, positive turns
-    towards -x) and close horizontally; the site's y axis is up. (At HOME the site's z axis
-    runs along the fingers and its x axis along their closing direction.)
+    The fingers point along the heading `yaw` [rad] (0: +y, positive turns towards -x),
+    tilted `pitch` [rad] below the horizontal, and close horizontally. (At HOME the site's
+    z axis runs along the fingers and its x axis along their closing direction.)
     """
     c, s = np.cos(yaw), np.sin(yaw)
-    return np.column_stack([(-c, -s, 0.0), (0.0, 0.0, 1.0), (-s, c, 0.0)])
+    forward, up = np.array([-s, c, 0.0]), np.array([0.0, 0.0, 1.0])
+    fingers = np.cos(pitch) * forward - np.sin(pitch) * up
+    return np.column_stack([(-c, -s, 0.0), np.cross(fingers, (-c, -s, 0.0)), fingers])
 
 
 def heading(dx: float, dy: float) -> float:
@@ -67,12 +71,17 @@ def solve(
     position,
     rotation=None,
     q0: np.ndarray | None = None,
-    iterations: int = 200,
+    iterations: int = 500,
     damping: float = 1e-2,
     tol_position: float = 1e-3,
     tol_orientation: float = 1e-2,
+    base_weight: float = BASE_WEIGHT,
 ) -> IkResult:
     """Joints that put the end-effector at `position` [m] (and `rotation` (3, 3) if given).
+
+    Weighted damped least squares: a base joint's motion costs `base_weight` times an arm
+    joint's, so the arm reaches and the base follows only as far as it must, as a mobile
+    manipulator's operator would drive it.
 
     Args:
         data: a state whose free bodies (objects) are left as they are; only the robot's
@@ -88,6 +97,7 @@ def solve(
     limited = model.jnt_limited[ids].astype(bool)
     lo, hi = model.jnt_range[ids, 0], model.jnt_range[ids, 1]
     sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
+    inv_weight = np.where(np.arange(len(ids)) < 3, 1.0 / base_weight, 1.0)
     jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     target = np.asarray(position, float)
     err_p, err_r = np.inf, 0.0
@@ -105,7 +115,8 @@ def solve(
             return IkResult(scratch.qpos[qadr].copy(), err_p, err_r, it, True)
         mujoco.mj_jacSite(model, scratch, jacp, jacr, sid)
         jac = jacp[:, dadr] if rotation is None else np.vstack([jacp, jacr])[:, dadr]
-        dq = jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(len(e)), e)
+        jw = jac * inv_weight  # J W^-1
+        dq = inv_weight * (jac.T @ np.linalg.solve(jw @ jac.T + damping**2 * np.eye(len(e)), e))
         dq *= min(1.0, 0.2 / max(np.abs(dq).max(), 1e-12))  # at most 0.2 per step
         q = scratch.qpos[qadr] + dq
         q[limited] = np.clip(q[limited], lo[limited], hi[limited])

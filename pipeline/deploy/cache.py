@@ -1,0 +1,95 @@
+"""The deploy sweep's results cache: one JSON file per finished (scene, method) run.
+
+A run's key hashes everything its result depends on: the scene (as data), the method, the
+optimiser's and the world's parameters, the trained models (for HLP), the installed
+physics (MuJoCo, dm_control) and the source of the code that simulates and plans. A killed
+sweep resumes where it stopped; a sweep with more scenes reuses the finished ones; a change
+to any of those inputs misses the cache, so a stale result is never served.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from importlib import metadata
+from pathlib import Path
+
+import mujoco
+
+import pipeline
+
+# Source that a run's result depends on (relative to the package).
+CODE = ("deploy", "core", "train/adapter.py", "train/learners.py", "train/store.py")
+# Modules of deploy/ that only report: editing them does not invalidate results.
+REPORTING = {"run.py", "report.py", "view.py", "cache.py", "power.py"}
+
+
+def _digest(*parts: bytes) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(len(p).to_bytes(8, "little"))
+        h.update(p)
+    return h.hexdigest()
+
+
+def code_fingerprint() -> str:
+    """Hash of the source files in CODE and the physics libraries' versions."""
+    root = Path(pipeline.__file__).parent
+    files = []
+    for entry in CODE:
+        path = root / entry
+        found = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        files += [f for f in found if not (f.parent.name == "deploy" and f.name in REPORTING)]
+    parts = [f"{f.relative_to(root)}".encode() + f.read_bytes() for f in files]
+    versions = f"mujoco {mujoco.__version__} dm_control {metadata.version('dm-control')}".encode()
+    return _digest(versions, *parts)
+
+
+def folder_fingerprint(folder: str | Path) -> str:
+    """Hash of every file in a folder (names and bytes), e.g. a fold's trained models."""
+    folder = Path(folder)
+    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    return _digest(*(f"{f.relative_to(folder)}".encode() + f.read_bytes() for f in files))
+
+
+def key(scene: dict, method: str, settings: dict, models: str | None, code: str) -> str:
+    """The cache key of one run (hex)."""
+    blob = json.dumps(
+        {"scene": scene, "method": method, "settings": settings, "models": models, "code": code},
+        sort_keys=True,
+        allow_nan=False,
+    )
+    return _digest(blob.encode())[:32]
+
+
+class ResultCache:
+    """A folder of `<scene>_<method>_<key>.json` records."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+
+    def _path(self, scene: str, method: str, k: str) -> Path:
+        return self.folder / f"{scene}_{method}_{k}.json"
+
+    def get(self, scene: str, method: str, k: str) -> dict | None:
+        path = self._path(scene, method, k)
+        try:
+            return json.loads(path.read_text())
+        except (FileNotFoundError, json.JSONDecodeError):
+            return None  # absent, or a partial write of a killed run: recompute
+
+    def put(self, scene: str, method: str, k: str, record: dict) -> None:
+        """Write atomically (a temporary file, then rename)."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self._path(scene, method, k)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(record, allow_nan=False))
+        os.replace(tmp, path)
+
+    def sweep_temporaries(self) -> int:
+        """Remove temporary files left by killed runs; how many."""
+        stale = list(self.folder.glob(".*.tmp")) if self.folder.exists() else []
+        for p in stale:
+            p.unlink(missing_ok=True)
+        return len(stale)
