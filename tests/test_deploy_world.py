@@ -231,7 +231,9 @@ def test_the_hand_is_closed_travelling_and_opens_for_the_last_segment():
     assert np.all(fingers[opening:] == -world.FINGER_CLOSE)
 
 
-def test_pushes_are_sideways_clear_the_passage_and_stay_on_the_table():
+def test_pushes_are_sideways_stop_short_of_the_neighbours_and_stay_on_the_table():
+    import dataclasses
+
     from pipeline.deploy import init
 
     for k in range(10):
@@ -240,18 +242,20 @@ def test_pushes_are_sideways_clear_the_passage_and_stay_on_the_table():
             for block in ("LL", "FR", "BB", "FF"):
                 side, distance = init.push(scene, i, block)
                 assert side in (-1, 1)
+                need = o.width / 2 + scenes.HAND_WIDTH / 2 + scenes.CORRIDOR_MARGIN
+                assert 0 <= distance <= need + 1e-12
+                # Never into the neighbour or past the table's edge (with a margin).
+                assert distance <= init._room(scene, i, side) - scenes.CORRIDOR_MARGIN + 1e-9
                 end = o.x + side * distance
                 assert abs(end) + o.width / 2 <= scene.table_width / 2 - init.PUSH_EDGE + 1e-9
-                need = o.width / 2 + scenes.HAND_WIDTH / 2 + scenes.CORRIDOR_MARGIN
-                room = scene.table_width / 2 - init.PUSH_EDGE - o.width / 2 - side * o.x
-                assert distance == pytest.approx(min(need, max(0.0, room)))
-    # Cd's side is kept when there is room; FF/BB push away from the start-target line.
-    scene = scenes.make_scene("generalisation_1", 7, 0)
-    middle = int(np.argmin([abs(o.x) + 10 * (o.y > scene.rows[0] + 0.05) for o in scene.obstacles]))
-    assert init.push(scene, middle, "LL")[0] in (-1, 1)
-    right = [i for i, o in enumerate(scene.obstacles) if o.x > 0.15]
-    for i in right:
-        assert init.push(scene, i, "FF")[0] == 1
+    # One box right of the start-target line with room on both sides: Cd's side is kept;
+    # FF and BB (no side) push away from the line, and far enough to clear the passage.
+    box = scenes.Obstacle("box", "box", 0.05, 0.25, 0.1, 0.06)
+    scene = dataclasses.replace(scenes.make_scene("generalisation_1", 7, 0), obstacles=(box,))
+    need = box.width / 2 + scenes.HAND_WIDTH / 2 + scenes.CORRIDOR_MARGIN
+    assert init.push(scene, 0, "LL") == (-1, pytest.approx(need))
+    assert init.push(scene, 0, "FR") == (1, pytest.approx(need))
+    assert init.push(scene, 0, "FF")[0] == 1 and init.push(scene, 0, "BB")[0] == 1
 
 
 def test_deploy_params_are_checked(tmp_path):

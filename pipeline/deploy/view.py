@@ -118,7 +118,7 @@ def save(path: str | Path, views: list[DeployView]) -> None:
                 origin=f"deploy/{v.name}",
                 name=v.name,
                 eye_controls=rrb.EyeControls3D(
-                    position=(1.2, -1.0, 1.8), look_target=(0.0, 0.25, 0.75), eye_up=(0, 0, 1)
+                    position=(0.9, -0.8, 1.45), look_target=(0.0, 0.35, 0.75), eye_up=(0, 0, 1)
                 ),
             ),
             rrb.Vertical(
@@ -181,7 +181,7 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
             centers=np.column_stack([v.arm[:, 0, :2], v.arm[:, 0, 2] / 2]),
             lengths=v.arm[:, 0, 2],
             radii=np.full(n, world.BASE_RADIUS),
-            colors=np.tile((90, 90, 90, 255), (n, 1)),
+            colors=np.tile((90, 90, 90, 60), (n, 1)),
         ),
     )
     hand = v.arm[:, -1]
