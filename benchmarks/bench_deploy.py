@@ -122,7 +122,7 @@ def main() -> None:
     )
     rollout_rate()
     sweep_rate(args.runs)
-    print(f"code fingerprint {cache.code_fingerprint()[:12]}")
+    print(f"code fingerprint (hlp) {cache.code_fingerprint('hlp')[:12]}")
 
 
 if __name__ == "__main__":

@@ -167,7 +167,7 @@ class DeployParams:
     """
 
     conditions: tuple[str, ...] = CONDITIONS
-    scenes: int = 8
+    scenes: int = 6
     seed: int = 7
     mode: str = "corrected"
     fold: int = 0

@@ -19,8 +19,13 @@ import mujoco
 
 import pipeline
 
-# Source that a run's result depends on (relative to the package).
-CODE = ("deploy", "core", "train/adapter.py", "train/learners.py", "train/store.py")
+# Source that a run's result depends on (relative to the package): the simulation for every
+# method, and the planner and the models' adapter for HLP.
+CODE = {
+    "sto": ("deploy",),
+    "line": ("deploy",),
+    "hlp": ("deploy", "core", "train/adapter.py", "train/learners.py", "train/store.py"),
+}
 # Modules of deploy/ that only report: editing them does not invalidate results.
 REPORTING = {"run.py", "report.py", "view.py", "cache.py", "power.py"}
 
@@ -33,11 +38,12 @@ def _digest(*parts: bytes) -> str:
     return h.hexdigest()
 
 
-def code_fingerprint() -> str:
-    """Hash of the source files in CODE and the physics libraries' versions."""
+def code_fingerprint(method: str) -> str:
+    """Hash of the source files a method's results depend on (CODE) and the physics
+    libraries' versions."""
     root = Path(pipeline.__file__).parent
     files = []
-    for entry in CODE:
+    for entry in CODE[method]:
         path = root / entry
         found = sorted(path.rglob("*.py")) if path.is_dir() else [path]
         files += [f for f in found if not (f.parent.name == "deploy" and f.name in REPORTING)]

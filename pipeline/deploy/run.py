@@ -60,13 +60,13 @@ def sweep(
     store = cache.ResultCache(cache_dir)
     store.sweep_temporaries()
     models = _models(models_dir) if "hlp" in params.methods else None
-    code = cache.code_fingerprint()
+    code = {m: cache.code_fingerprint(m) for m in params.methods}
     settings = {k: getattr(params, k) for k in SETTINGS}
     records, todo = {}, []
     for i, scene in enumerate(scenes):
         for m in params.methods:
             fingerprint = models["fingerprint"] if m == "hlp" else None
-            k = cache.key(scene.to_dict(), m, settings, fingerprint, code)
+            k = cache.key(scene.to_dict(), m, settings, fingerprint, code[m])
             record = store.get(scene.name, m, k)
             if record is None:
                 seed = (params.seed, CONDITIONS.index(scene.condition), i, params.methods.index(m))
