@@ -36,7 +36,7 @@ train:
   seed: 1
   mc_splits: 5
   # Cc's RBF SVM on all ~68k rows takes ~55 s a fit; its training set is capped (null: all)
-  segment_max_rows: 20000
+  path_max_rows: 20000
   gp_active_set: 1000
   workers: 2
 

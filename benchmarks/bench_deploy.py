@@ -88,14 +88,24 @@ def sweep_rate(runs: int) -> None:
     rate = {}
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
     warm = [Task(t.scene, "line", t.seed, t.key) for t in tasks[:2]]
-    list(parallel.run_tasks(run_task, warm, workers=2, quiet=True, shared={"settings": settings}))
+    list(
+        parallel.run_tasks(
+            run_task,
+            [(t,) for t in warm],
+            workers=2,
+            backend="ray",
+            quiet=True,
+            shared={"settings": settings},
+        )
+    )
     for workers in (1, 2):
         t0 = time.perf_counter()
         done = list(
             parallel.run_tasks(
                 run_task,
-                tasks,
+                [(t,) for t in tasks],
                 workers=workers,
+                backend="ray",
                 desc=f"{workers} worker(s)",
                 shared={"settings": settings, "threads": 1},
             )

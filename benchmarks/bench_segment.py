@@ -56,7 +56,7 @@ def main() -> None:
     for mode, r in report["modes"].items():
         print(
             f"{mode}: {r['segmented']} segmented, {r['rejected']} rejected, "
-            f"{r['examples']['examples_segment']['rows']} Cc examples"
+            f"{r['examples']['examples_path']['rows']} Cc examples"
         )
     print(
         f"segment wall ({len(args.modes)} modes) {wall:6.1f} s   target {TARGET_S:.0f} s   "

@@ -1,94 +1,146 @@
-"""Independent tasks on Ray, with a progress bar: local Ray on this machine by default, an
-existing cluster by address.
+"""Independent tasks in parallel, with a progress bar: one owner for the stages' fan-out.
 
-`run_tasks(fn, tasks, ...)` runs `fn(task)` for every task and yields `(task, result)` as
-each finishes, so a caller can write results as they come (a killed run keeps what it had).
-`workers=0` runs the tasks one after another in this process, without Ray (for debugging).
+`run_tasks(fn, jobs, ...)` runs `fn(*job, **shared)` for every job (a tuple of positional
+arguments) and yields `(job, result)` as each finishes, so a caller can write results as
+they come (a killed run keeps what it had). Two backends:
+
+- `process`: a local pool of spawned processes (ingest, segment, train, evaluate: short
+  jobs on this machine);
+- `ray`: Ray tasks, on a local Ray by default or an existing cluster by address (the robot
+  sweep: work that can outgrow one machine).
+
+`workers` <= 1 (process) or 0 (ray) runs the jobs one after another in this process. On an
+error, Ctrl-C or SIGTERM (the CLI turns it into SystemExit) the pool's workers are stopped
+before the exception propagates: no orphaned workers.
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import multiprocessing
 import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any, TypeVar
+from typing import Any
 
 from tqdm import tqdm
 
-T = TypeVar("T")
-R = TypeVar("R")
+
+def progress_enabled(quiet: bool) -> bool:
+    """Progress bars unless `quiet` or CI=true."""
+    return not quiet and os.environ.get("CI", "").lower() not in ("1", "true")
 
 
-def progress(total: int, desc: str, quiet: bool) -> tqdm:
-    """A progress bar on stderr, off under `quiet` or CI=true; a line every few seconds when
-    stderr is not a terminal (as under `dvc repro`)."""
+def progress(total: int, desc: str, quiet: bool, unit: str = "it") -> tqdm:
+    """A progress bar on stderr; a line every 10 s when stderr is not a terminal (as under
+    `dvc repro`, which passes stderr through)."""
     interactive = sys.stderr.isatty()
     return tqdm(
         total=total,
         desc=desc,
-        disable=quiet or os.environ.get("CI") == "true",
+        unit=unit,
+        disable=not progress_enabled(quiet),
         file=sys.stderr,
         mininterval=0.5 if interactive else 10.0,
         dynamic_ncols=interactive,
     )
 
 
+def _single_thread() -> None:
+    """Pool workers share the cores: one BLAS / OpenMP thread each."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+        pass
+
+
 def run_tasks(
-    fn: Callable[[T], R],
-    tasks: Iterable[T],
+    fn: Callable[..., Any],
+    jobs: Iterable[tuple],
     *,
     workers: int = 2,
+    backend: str = "process",
     address: str | None = None,
     desc: str = "tasks",
+    unit: str = "it",
     quiet: bool = False,
     shared: dict[str, Any] | None = None,
-) -> Iterator[tuple[T, R]]:
-    """Run `fn(task, **shared)` for every task; yield (task, result) as each finishes.
+) -> Iterator[tuple[tuple, Any]]:
+    """Run `fn(*job, **shared)` for every job; yield (job, result) as each finishes.
 
     Args:
-        workers: tasks at once (and the CPUs of a local cluster); 0: in this process, one
-            after another.
-        address: an existing Ray cluster ('ray://host:10001' or 'auto'); None starts a
-            local one for the duration of the call.
-        shared: keyword arguments every task receives, sent to the cluster once.
+        workers: jobs at once (and the CPUs of a local Ray).
+        backend: 'process' or 'ray'.
+        address: with 'ray', an existing cluster ('auto', 'ray://host:10001'); None starts
+            a local one for the duration of the call.
+        shared: keyword arguments every job receives (with Ray, sent to the cluster once).
     """
-    tasks = list(tasks)
+    jobs = [tuple(j) for j in jobs]
     shared = shared or {}
-    with progress(len(tasks), desc, quiet) as bar:
-        if workers == 0:
-            for task in tasks:
-                result = fn(task, **shared)
+    if backend not in ("process", "ray"):
+        raise ValueError(f"backend {backend!r}; valid: ['process', 'ray']")
+    serial = workers <= (0 if backend == "ray" else 1) or (backend == "process" and len(jobs) <= 1)
+    with progress(len(jobs), desc, quiet, unit) as bar:
+        if serial:
+            for job in jobs:
+                result = fn(*job, **shared)
                 bar.update()
-                yield task, result
-            return
-        import ray
+                yield job, result
+        elif backend == "process":
+            yield from _process_pool(fn, jobs, workers, shared, bar)
+        else:
+            yield from _ray(fn, jobs, workers, address, shared, bar)
 
-        started = not ray.is_initialized()
+
+def _process_pool(fn, jobs, workers, shared, bar):
+    ctx = multiprocessing.get_context("spawn")
+    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_single_thread)
+    try:
+        futures = {pool.submit(fn, *job, **shared): job for job in jobs}
+        for fut in cf.as_completed(futures):
+            result = fut.result()
+            bar.update()
+            yield futures[fut], result
+    except BaseException:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
+def _ray(fn, jobs, workers, address, shared, bar):
+    import ray
+
+    started = not ray.is_initialized()
+    if started:
+        options = {"logging_level": "WARNING", "log_to_driver": False}
+        if address:
+            ray.init(address=address, **options)
+        else:
+            ray.init(
+                num_cpus=workers,
+                include_dashboard=False,
+                object_store_memory=200 * 1024**2,
+                **options,
+            )
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        refs = {k: ray.put(v) for k, v in shared.items()}
+        pending, queue = {}, list(enumerate(jobs))
+        while queue or pending:
+            while queue and len(pending) < workers:
+                i, job = queue.pop(0)
+                pending[remote.remote(*job, **refs)] = i
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                i = pending.pop(ref)
+                result = ray.get(ref)
+                bar.update()
+                yield jobs[i], result
+    finally:
         if started:
-            if address:
-                ray.init(address=address, logging_level="WARNING", log_to_driver=False)
-            else:
-                ray.init(
-                    num_cpus=workers,
-                    include_dashboard=False,
-                    logging_level="WARNING",
-                    log_to_driver=False,
-                    object_store_memory=200 * 1024**2,
-                )
-        try:
-            remote = ray.remote(num_cpus=1, max_retries=0)(fn)
-            refs = {k: ray.put(v) for k, v in shared.items()}
-            pending, flight = {}, max(1, workers)
-            queue = list(enumerate(tasks))
-            while queue or pending:
-                while queue and len(pending) < flight:
-                    i, task = queue.pop(0)
-                    pending[remote.remote(task, **refs)] = i
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    i = pending.pop(ref)
-                    bar.update()
-                    yield tasks[i], ray.get(ref)
-        finally:
-            if started:
-                ray.shutdown()
+            ray.shutdown()

@@ -112,7 +112,7 @@ class TrainParams:
         train_participants: participants in each training set ('paper').
         seed: seeds the splits and every random draw of the training.
         mc_splits: Monte-Carlo validation splits per learner.
-        segment_max_rows: cap on the weighted training rows of Cc (its RBF SVM on all ~68k
+        path_max_rows: cap on the weighted training rows of Cc (its RBF SVM on all ~68k
             rows takes ~55 s a fit here); null trains on all of them.
         gp_active_set: rows on which Ra's hyper-parameters are fitted.
         workers: worker processes (mode x fold jobs in parallel).
@@ -123,7 +123,7 @@ class TrainParams:
     train_participants: int = 19
     seed: int = 1
     mc_splits: int = 5
-    segment_max_rows: int | None = 20000
+    path_max_rows: int | None = 20000
     gp_active_set: int = 1000
     workers: int = 2
 
@@ -134,8 +134,8 @@ class TrainParams:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ParamsError(f"train.{name} must be an integer >= 1, got {value!r}")
-        if self.segment_max_rows is not None and self.segment_max_rows < 100:
-            raise ParamsError("train.segment_max_rows must be null or at least 100")
+        if self.path_max_rows is not None and self.path_max_rows < 100:
+            raise ParamsError("train.path_max_rows must be null or at least 100")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> TrainParams:

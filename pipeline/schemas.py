@@ -264,7 +264,7 @@ EXAMPLES_DIRECTION = pa.schema(
     ]
 )
 
-EXAMPLES_SEGMENT = pa.schema(
+EXAMPLES_PATH = pa.schema(
     [
         *_key_fields(),
         _f("i", pa.int8(), doc="row-1 element 1-7 (1-4 gaps, 5-7 obstacles)"),
@@ -304,7 +304,7 @@ SEGMENT_TABLES = {
     "examples_gap": EXAMPLES_GAP,
     "examples_object": EXAMPLES_OBJECT,
     "examples_direction": EXAMPLES_DIRECTION,
-    "examples_segment": EXAMPLES_SEGMENT,
+    "examples_path": EXAMPLES_PATH,
     "examples_arm": EXAMPLES_ARM,
 }
 

@@ -18,7 +18,7 @@ import pyarrow as pa
 
 from pipeline import schemas
 from pipeline.core.modes import MODES, Quirks
-from pipeline.segment.inputs import demo_trials, participant_demos
+from pipeline.demos import demo_trials, participant_demos
 from pipeline.segment.run import mode_report
 from pipeline.segment.tables import add_demo, new_tables
 
@@ -63,7 +63,7 @@ def counts(ingest: Path, q: Quirks, pool) -> dict:
         ),
         "Ra rows": e["examples_arm"]["rows"],
         "Cc mean collision": round(
-            float(pa.compute.mean(tables["examples_segment"]["collision"]).as_py()), 5
+            float(pa.compute.mean(tables["examples_path"]["collision"]).as_py()), 5
         ),
         "Ra mean abs dist_z": round(
             float(pa.compute.mean(pa.compute.abs(tables["examples_arm"]["dist_z"])).as_py()), 4

@@ -80,7 +80,7 @@ def load_demo(ingest_dir: Path, participant: str, trial: int, mirror: bool = Fal
     """The segment stage's input of one demo, built from an ingest output."""
     import pyarrow.compute as pc
 
-    from pipeline.segment.inputs import demo_trials, participant_demos
+    from pipeline.demos import demo_trials, participant_demos
 
     demos = demo_trials(ingest_dir)
     rows = demos.filter(
@@ -118,7 +118,7 @@ def full_segment(full_ingest, tmp_path_factory) -> Path:
 
 
 SMALL_TRAIN = dict(
-    train_participants=4, folds=2, mc_splits=2, segment_max_rows=3000, gp_active_set=200, workers=2
+    train_participants=4, folds=2, mc_splits=2, path_max_rows=3000, gp_active_set=200, workers=2
 )
 
 

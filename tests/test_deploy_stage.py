@@ -106,12 +106,15 @@ def test_the_cache_key_changes_with_what_a_result_depends_on():
 
 def test_run_tasks_on_local_ray_yields_every_result():
     # A function the workers can import (a test module's own is not on their path).
-    tasks = [(k, k * k) for k in range(6)]
+    jobs = [((k, k * k),) for k in range(6)]
     compact = {"separators": (",", ":")}
-    out = dict(parallel.run_tasks(json.dumps, tasks, workers=2, quiet=True, shared=compact))
-    assert out == {t: f"[{t[0]},{t[1]}]" for t in tasks}
-    local = dict(parallel.run_tasks(json.dumps, tasks, workers=0, quiet=True))
-    assert local == {t: f"[{t[0]}, {t[1]}]" for t in tasks}
+    run = parallel.run_tasks(json.dumps, jobs, workers=2, backend="ray", quiet=True, shared=compact)
+    assert dict(run) == {j: f"[{j[0][0]},{j[0][1]}]" for j in jobs}
+    for backend in ("ray", "process"):
+        local = dict(parallel.run_tasks(json.dumps, jobs, workers=0, backend=backend, quiet=True))
+        assert local == {j: f"[{j[0][0]}, {j[0][1]}]" for j in jobs}
+    pooled = dict(parallel.run_tasks(json.dumps, jobs, workers=2, quiet=True, shared=compact))
+    assert pooled == {j: f"[{j[0][0]},{j[0][1]}]" for j in jobs}
 
 
 @pytest.mark.parametrize(("k", "n", "expected"), [(0, 10, (0.0, 0.278)), (5, 10, (0.237, 0.763))])

@@ -11,7 +11,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from pipeline import schemas
-from pipeline.ingest.run import read_trial_frames, run
+from pipeline.ingest.run import run
+from pipeline.ingested import trial_frames as read_trial_frames
 from pipeline.params import IngestParams
 
 

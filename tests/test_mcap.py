@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 from mcap.reader import NonSeekingReader, make_reader
 
 from pipeline import mcap_io
-from pipeline.ingest.run import read_trial_frames
+from pipeline.ingested import trial_frames as read_trial_frames
 
 
 def _read_all(path):

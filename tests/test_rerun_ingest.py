@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline import rerun_io
-from pipeline.ingest.run import read_trial_frames
+from pipeline.ingested import trial_frames as read_trial_frames
 
 
 def test_recording_holds_scene_obstacles_target_and_arm(sample_ingest):

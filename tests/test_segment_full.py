@@ -44,7 +44,7 @@ def test_example_counts(full_segment, reference):
     e = reference["examples"]
     assert e["examples_gap"] == {"rows": 6256, "positive": 1029}
     assert e["examples_object"] == {"rows": 9030, "positive": 2475}
-    assert e["examples_segment"] == {"rows": 85848, "positive": 1752}
+    assert e["examples_path"] == {"rows": 85848, "positive": 1752}
     assert e["examples_direction"]["rows"] == 2475
     assert e["examples_arm"]["rows"] == 7731
     # §6.3 and §6.5 label and category counts.

@@ -34,8 +34,8 @@ def test_tables_validate_and_reconcile(sample_ingest, sample_segment):
         r = report["modes"][mode]
         assert demos.num_rows == 82 == r["segmented"] + r["rejected"]
         seg = demos.filter(pc.equal(demos["status"], "segmented"))
-        assert tables["examples_segment"].num_rows == 49 * seg.num_rows
-        assert pc.sum(tables["examples_segment"]["label"]).as_py() == seg.num_rows
+        assert tables["examples_path"].num_rows == 49 * seg.num_rows
+        assert pc.sum(tables["examples_path"]["label"]).as_py() == seg.num_rows
         assert tables["keypoints"].num_rows == pc.sum(seg["n_keypoints"]).as_py()
         assert tables["examples_arm"].num_rows == tables["keypoints"].num_rows - seg.num_rows
         both = seg.filter(pc.equal(seg["interaction"], "[1 1]")).num_rows

@@ -148,7 +148,7 @@ def test_t025_direction_examples(t025):
 
 def test_t025_path_examples(t025):
     demo, seg = t025
-    features, labels = ex.segment_examples(seg, demo.inp.scene, REF)
+    features, labels = ex.path_examples(seg, demo.inp.scene, REF)
     assert np.argwhere(labels).tolist() == [[6, 4]]  # (I, J) = (7, 5)
     close(
         features[0],
@@ -241,7 +241,7 @@ def test_t012_gap_and_path_examples(t012):
         ],
     )
     assert labels.tolist() == [0, 0, 0, 1, 0, 0, 1, 0]
-    paths, path_labels = ex.segment_examples(seg, demo.inp.scene, REF)
+    paths, path_labels = ex.path_examples(seg, demo.inp.scene, REF)
     assert np.argwhere(path_labels).tolist() == [[3, 2]]  # (4, 3)
     close(
         paths[3],
@@ -310,7 +310,7 @@ def test_t011_gap_then_object(sample_ingest):
     assert seg.interaction == (0, 1)
     assert seg.keypoints[1].sample == 125 and seg.keypoints[1].element == "gap 3"
     assert seg.periods["FailOnTouchObstacleMed-1"] == (176, 260)
-    _, labels = ex.segment_examples(seg, demo.inp.scene, REF)
+    _, labels = ex.path_examples(seg, demo.inp.scene, REF)
     assert np.argwhere(labels).tolist() == [[2, 5]]  # (3, 6)
     (d,) = ex.direction_examples(seg, demo.inp.scene, demo.final_positions, REF)
     close(d.free, [1, 1, 0.7, 0.66667, 1, 1, 1, 1])
@@ -329,9 +329,9 @@ def test_t033_shows_the_transposed_path_label(full_ingest):
     assert seg.gap_flags.tolist() == [0, 0, 1, 0, 0, 0, 1, 0]
     assert seg.labels_gap.tolist() == [0, 0, 0, 0, 0, 0, 1, 0]
     close(demo.inp.scene.gaps_bl[6, [0, 2]], [-0.1175, 0.0575 + 0.1175])
-    _, labels = ex.segment_examples(seg, demo.inp.scene, REF)
+    _, labels = ex.path_examples(seg, demo.inp.scene, REF)
     assert np.argwhere(labels).tolist() == [[2, 6]]  # the code's (3, 7)
-    _, fixed = ex.segment_examples(seg, demo.inp.scene, quirks("corrected"))
+    _, fixed = ex.path_examples(seg, demo.inp.scene, quirks("corrected"))
     assert np.argwhere(fixed).tolist() == [[6, 2]]  # the intended (7, 3)
     (d,) = ex.direction_examples(seg, demo.inp.scene, demo.final_positions, REF)
     assert (d.label, d.hand_dir, d.target_dir) == ("FR", "FR", "FL")

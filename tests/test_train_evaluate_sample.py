@@ -10,7 +10,8 @@ import pytest
 from pipeline import rerun_io, schemas
 from pipeline.cli import main
 from pipeline.evaluate.run import run as evaluate
-from pipeline.train.run import MODELS, save_recording
+from pipeline.train.learners import MODELS
+from pipeline.train.run import save_recording
 from pipeline.train.splits import fold_participants
 
 
@@ -63,7 +64,7 @@ def test_recordings_read_back(sample_ingest, sample_segment, sample_models, tmp_
     )
     summary = rerun_io.summarize(tmp_path / "train.rrd")
     assert summary["train/reference/gap/fold_0/total"]["rows"] == 2
-    assert "features/reference/segment/collision/class_1" in summary
+    assert "features/reference/path/collision/class_1" in summary
     from pipeline.evaluate.view import save_recording as save_plans
 
     names = save_plans(

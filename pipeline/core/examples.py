@@ -105,7 +105,7 @@ def path_label(seg: Segmentation, scene: ts.Scene, quirks: Quirks) -> tuple[int,
     return cell
 
 
-def segment_examples(seg: Segmentation, scene: ts.Scene, quirks: Quirks):
+def path_examples(seg: Segmentation, scene: ts.Scene, quirks: Quirks):
     """Cc (§6.4): (features (7, 7, 4), labels (7, 7)) over all row-1 x row-2 element pairs."""
     features = ts.path_features(
         scene,

@@ -75,12 +75,14 @@ def sweep(
                 records[(scene.name, m)] = record
     cached = len(records)
     t0 = time.perf_counter()
-    for task, record in parallel.run_tasks(
+    for (task,), record in parallel.run_tasks(
         run_task,
-        todo,
+        [(t,) for t in todo],
         workers=params.workers,
+        backend="ray",
         address=params.ray_address,
         desc="deploy",
+        unit="run",
         quiet=quiet,
         shared={"settings": settings, "models": models, "threads": params.threads},
     ):

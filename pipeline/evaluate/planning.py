@@ -13,7 +13,7 @@ from pipeline.core import arm
 from pipeline.core import metric as M
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
-from pipeline.segment.inputs import demo_trials, participant_demos
+from pipeline.demos import demo_trials, participant_demos
 from pipeline.train.adapter import TrainedModels
 
 

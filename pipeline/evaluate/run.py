@@ -9,10 +9,8 @@ Outputs:
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import itertools
 import json
-import multiprocessing
 import os
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -21,14 +19,12 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-from tqdm import tqdm
 
-from pipeline import schemas
+from pipeline import ingested, parallel, schemas
 from pipeline.atomic import atomic_dir, atomic_file
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import evaluate_fold
-from pipeline.ingest.run import progress_enabled
 from pipeline.train.splits import fold_participants
 
 PAPER = {  # Table I of the paper: mean, std over 5 folds
@@ -155,18 +151,10 @@ def run(
         for k in range(folds)
     ]
     rows: list[dict] = []
-    bar = tqdm(total=len(jobs), desc="evaluate", unit="fold", disable=not progress_enabled(quiet))
-    if workers == 1:
-        for job in jobs:
-            rows += evaluate_fold(*job)
-            bar.update()
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-            for fut in cf.as_completed([pool.submit(evaluate_fold, *j) for j in jobs]):
-                rows += fut.result()
-                bar.update()
-    bar.close()
+    for _, fold_rows in parallel.run_tasks(
+        evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
+    ):
+        rows += fold_rows
     table = schemas.conform(
         pa.Table.from_pylist(rows, schemas.EVAL_TRIALS).sort_by(
             [
@@ -180,7 +168,7 @@ def run(
         "evaluated trials",
     )
     df = table.to_pandas()
-    trials = pq.read_table(Path(ingest_dir) / "trials.parquet").to_pandas()
+    trials = ingested.trials(ingest_dir).to_pandas()
     ref_demos = pq.read_table(Path(seg_dir) / modes[0] / "demos.parquet").to_pandas()
     report = {
         "folds": folds,

@@ -11,33 +11,24 @@ Outputs under `out`:
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
-import multiprocessing
 import os
 from collections import Counter, defaultdict
 from pathlib import Path
 
-import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-from tqdm import tqdm
 
-from pipeline import rerun_io, schemas
+from pipeline import ingested, parallel, rerun_io, schemas
 from pipeline.atomic import atomic_dir
-from pipeline.dataset import BODIES, PARTICIPANT_RE, TRIAL_DIR_RE
+from pipeline.dataset import PARTICIPANT_RE, TRIAL_DIR_RE
 from pipeline.errors import SourceError
 from pipeline.ingest.faults import CODES
 from pipeline.ingest.participant import ParticipantResult, ingest_participant
 from pipeline.ingest.results import read_participants
 from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
 from pipeline.params import IngestParams
-
-
-def progress_enabled(quiet: bool) -> bool:
-    """Progress bars unless --quiet or CI=true."""
-    return not quiet and os.environ.get("CI", "").lower() not in ("1", "true")
 
 
 def run(
@@ -90,22 +81,15 @@ def _run_workers(params, spec, todo, participants, sizes, tmp, quiet) -> list[Pa
         (spec, p, participants.get(p), str(tmp), params.mcap_compression, params.mcap_zstd_level)
         for p in order
     ]
-    bar = tqdm(
-        total=len(args), desc="ingest", unit="participant", disable=not progress_enabled(quiet)
+    done = parallel.run_tasks(
+        ingest_participant,
+        args,
+        workers=params.workers,
+        desc="ingest",
+        unit="participant",
+        quiet=quiet,
     )
-    results = []
-    if params.workers == 1:
-        for a in args:
-            results.append(ingest_participant(*a))
-            bar.update()
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(params.workers, mp_context=ctx) as pool:
-            for fut in cf.as_completed([pool.submit(ingest_participant, *a) for a in args]):
-                results.append(fut.result())
-                bar.update()
-    bar.close()
-    return sorted(results, key=lambda r: r.participant)
+    return sorted((r for _, r in done), key=lambda r: r.participant)
 
 
 def _trials_table(results: list[ParticipantResult]) -> pa.Table:
@@ -177,27 +161,6 @@ def _report(source: str, trials: pa.Table, results, participants, ignored_top) -
     }
 
 
-def read_trial_frames(out_dir: Path, participant: str, trial: int) -> pa.Table:
-    """The frames of one ok trial from an ingest output folder."""
-    path = Path(out_dir) / "frames" / f"{participant}.parquet"
-    table = pq.read_table(path, filters=[("trial", "=", trial)])
-    return table.sort_by("frame")
-
-
-def body_tracks(frames: pa.Table, mirror: bool = False):
-    """Per body: positions (n, 3) [m, Unity; NaN where absent] and yaw rot_y (n,) [deg];
-    x and yaw negated when `mirror`."""
-    sign = -1.0 if mirror else 1.0
-    bodies, yaw = {}, {}
-    for key in BODIES.values():
-        cols = [frames.column(f"{key}_pos_{a}").to_numpy(zero_copy_only=False) for a in "xyz"]
-        xyz = np.column_stack(cols).astype(np.float64)
-        xyz[:, 0] *= sign
-        bodies[key] = xyz
-        yaw[key] = sign * frames.column(f"{key}_rot_y").to_numpy(zero_copy_only=False)
-    return bodies, yaw
-
-
 def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[str]:
     """Write logs/ingest.rrd for the selected ok trials; return the ones logged."""
     out_dir = Path(out_dir)
@@ -223,13 +186,13 @@ def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[
 
 
 def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.TrialTracks:
-    frames = read_trial_frames(out_dir, participant, trial)
+    frames = ingested.trial_frames(out_dir, participant, trial)
     sel = pc.and_(pc.equal(objects["participant"], participant), pc.equal(objects["trial"], trial))
     layout = objects.filter(sel).to_pylist()
     row = trials.filter(
         pc.and_(pc.equal(trials["participant"], participant), pc.equal(trials["trial"], trial))
     ).to_pylist()[0]
-    bodies, yaw = body_tracks(frames)
+    bodies, yaw = ingested.body_tracks(frames)
     shown = {**row, "duration": f"{row['duration']:.2f} s"}
     keys = (
         "participant",

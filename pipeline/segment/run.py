@@ -9,9 +9,7 @@ Outputs under `out`, for each mode in params (`reference`, `corrected`):
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
-import multiprocessing
 import os
 from collections import Counter
 from pathlib import Path
@@ -19,15 +17,12 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-from tqdm import tqdm
 
-from pipeline import schemas
+from pipeline import parallel, schemas
 from pipeline.atomic import atomic_dir
 from pipeline.core.modes import quirks
-from pipeline.errors import SourceError
-from pipeline.ingest.run import progress_enabled
+from pipeline.demos import demo_trials, participant_demos
 from pipeline.params import SegmentParams
-from pipeline.segment.inputs import demo_trials, participant_demos
 from pipeline.segment.tables import add_demo, new_tables
 
 
@@ -59,32 +54,20 @@ def run(
 ) -> dict:
     """Segment every demo of the ingest output in `ingest_dir`; return the report."""
     ingest_dir = Path(ingest_dir)
-    if not (ingest_dir / "trials.parquet").exists():
-        raise SourceError(f"'{ingest_dir}' is not an ingest output: no trials.parquet")
     demos = demo_trials(ingest_dir).to_pylist()
     by_participant: dict[str, list[dict]] = {}
     for row in demos:
         by_participant.setdefault(row["participant"], []).append(row)
     jobs = sorted(by_participant.items(), key=lambda kv: -len(kv[1]))
-    bar = tqdm(
-        total=len(jobs), desc="segment", unit="participant", disable=not progress_enabled(quiet)
+    done = parallel.run_tasks(
+        segment_participant,
+        [(str(ingest_dir), p, rows, params.modes) for p, rows in jobs],
+        workers=params.workers,
+        desc="segment",
+        unit="participant",
+        quiet=quiet,
     )
-    results: dict[str, dict] = {}
-    if params.workers == 1 or len(jobs) <= 1:
-        for p, rows in jobs:
-            results[p] = segment_participant(str(ingest_dir), p, rows, params.modes)
-            bar.update()
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(params.workers, mp_context=ctx) as pool:
-            futures = {
-                pool.submit(segment_participant, str(ingest_dir), p, rows, params.modes): p
-                for p, rows in jobs
-            }
-            for fut in cf.as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update()
-    bar.close()
+    results: dict[str, dict] = {job[1]: result for job, result in done}
     report = {"demos": len(demos), "modes": {}}
     with atomic_dir(out_dir) as tmp:
         for mode in params.modes:
@@ -136,7 +119,7 @@ def mode_report(t: dict[str, pa.Table]) -> dict:
             disagree["log_vs_geometry"] += log != geo
             disagree["arm_contact_vs_geometry"] += armed != geo
     examples = {}
-    for name in ("examples_gap", "examples_object", "examples_segment"):
+    for name in ("examples_gap", "examples_object", "examples_path"):
         examples[name] = {
             "rows": t[name].num_rows,
             "positive": int(pc.sum(t[name]["label"]).as_py() or 0),

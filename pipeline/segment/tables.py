@@ -13,7 +13,7 @@ from pipeline.core import taskspace as ts
 from pipeline.core.geometry import BLOCKS
 from pipeline.core.modes import Quirks
 from pipeline.core.segmentation import Rejected, Segmentation, segment_trial
-from pipeline.segment.inputs import Demo
+from pipeline.demos import Demo
 
 
 class Columns:
@@ -61,7 +61,7 @@ def add_demo(tables: dict[str, Columns], demo: Demo, quirks: Quirks) -> None:
         try:
             seg = segment_trial(demo.inp, quirks)
             scene = demo.inp.scene
-            path = ex.segment_examples(seg, scene, quirks)
+            path = ex.path_examples(seg, scene, quirks)
             directions = ex.direction_examples(seg, scene, demo.final_positions, quirks)
         except Rejected as exc:
             rejected = exc
@@ -106,7 +106,7 @@ def add_demo(tables: dict[str, Columns], demo: Demo, quirks: Quirks) -> None:
         )
     features, labels = path
     ii, jj = np.meshgrid(np.arange(1, 8), np.arange(1, 8), indexing="ij")
-    tables["examples_segment"].add(
+    tables["examples_path"].add(
         49,
         **keys,
         i=ii.ravel(),

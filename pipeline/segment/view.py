@@ -11,17 +11,15 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
-from pipeline import rerun_io
+from pipeline import ingested, rerun_io
 from pipeline.core import arm
 from pipeline.core import examples as ex
 from pipeline.core.modes import quirks
 from pipeline.core.segmentation import Rejected, segment_trial
 from pipeline.dataset import TRIAL_DIR_RE
+from pipeline.demos import demo_trials, participant_demos
 from pipeline.errors import HlpError
-from pipeline.ingest.run import body_tracks, read_trial_frames
-from pipeline.segment.inputs import demo_trials, participant_demos
 
 OBSTACLE_HEIGHT = 0.12  # m
 
@@ -54,7 +52,7 @@ def demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
         if demo.rejected is not None:
             raise demo.rejected
         seg = segment_trial(demo.inp, q)
-        ex.segment_examples(seg, demo.inp.scene, q)
+        ex.path_examples(seg, demo.inp.scene, q)
         directions = ex.direction_examples(seg, demo.inp.scene, demo.final_positions, q)
     except Rejected as exc:
         raise HlpError(f"{participant} T{trial:03d} is rejected in {mode} mode: {exc}") from None
@@ -63,16 +61,14 @@ def demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
 
 
 def _tracks(ingest_dir, participant, trial, mirror, row, mode) -> rerun_io.TrialTracks:
-    frames = read_trial_frames(ingest_dir, participant, trial)
-    objects = pq.read_table(
-        ingest_dir / "objects.parquet",
-        filters=[("participant", "=", participant), ("trial", "=", trial)],
-    )
+    frames = ingested.trial_frames(ingest_dir, participant, trial)
+    objects = ingested.objects(ingest_dir, participant)
+    objects = objects.filter(pc.equal(objects["trial"], trial))
     sign = -1.0 if mirror else 1.0
     layout = []
     for r in objects.to_pylist():
         layout.append({**r, "x": 0.0 + sign * r["x"]})
-    bodies, yaw = body_tracks(frames, mirror)
+    bodies, yaw = ingested.body_tracks(frames, mirror)
     l0 = np.linalg.norm((bodies["shoulder"] - bodies["elbow"])[0, [0, 2]])
     bodies["neck"] = bodies["shoulder"] - np.array([l0, 0.0, 0.0])
     info = (

@@ -9,7 +9,7 @@ import sklearn
 
 from pipeline.train import learners as L
 from pipeline.train import store
-from pipeline.train.run import MODELS
+from pipeline.train.learners import MODELS
 
 
 class TrainedModels:
@@ -34,7 +34,7 @@ class TrainedModels:
         return self._binary("object", features)
 
     def paths(self, features):
-        return self._binary("segment", features)
+        return self._binary("path", features)
 
     def direction(self, free, hand_dir, target_dir) -> str:
         x = np.hstack([free, L.one_hot([hand_dir])[0], L.one_hot([target_dir])[0]])

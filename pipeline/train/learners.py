@@ -31,7 +31,7 @@ FREE_COLUMNS = tuple(f"free_{b}" for b in BLOCKS)
 FEATURES = {
     "gap": ts.GAP_FEATURES,
     "object": ts.OBJECT_FEATURES,
-    "segment": ts.PATH_FEATURES,
+    "path": ts.PATH_FEATURES,
     "direction": (
         *FREE_COLUMNS,
         *(f"hand_dir={d}" for d in DIRECTIONS),
@@ -39,6 +39,8 @@ FEATURES = {
     ),
     "arm": ("cur_sh", "cur_el", "dist_x", "dist_z", *(f"dir={d}" for d in DIRECTIONS)),
 }
+# The model files of a fold folder: <name>.skops and its card <name>.json.
+MODELS = ("gap", "object", "path", "direction", "arm_sh", "arm_el")
 GAMMA = 1 / 0.25**2  # MATLAB KernelScale 0.25 on standardised inputs
 
 
@@ -50,7 +52,7 @@ def one_hot(values, categories=DIRECTIONS) -> np.ndarray:
 
 def design(learner: str, table: pd.DataFrame) -> np.ndarray:
     """The feature matrix of an example table, columns as in FEATURES[learner]."""
-    if learner in ("gap", "object", "segment"):
+    if learner in ("gap", "object", "path"):
         return table[list(FEATURES[learner])].to_numpy(dtype=float)
     if learner == "direction":
         return np.hstack(

@@ -2,7 +2,7 @@
 
 Outputs under `out`:
     splits.parquet                       participant -> train/test per fold (read by evaluate)
-    <mode>/fold_<k>/<learner>.skops      gap, object, segment, direction, arm_sh, arm_el
+    <mode>/fold_<k>/<learner>.skops      gap, object, path, direction, arm_sh, arm_el
     <mode>/fold_<k>/<learner>.json       its card: features, classes, training participants,
                                          validation scores, chosen split, library versions
     report.json                          validation scores per mode, fold and learner
@@ -10,22 +10,18 @@ Outputs under `out`:
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
-import multiprocessing
-import os
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
-from tqdm import tqdm
 
+from pipeline import parallel
 from pipeline.atomic import atomic_dir
 from pipeline.core.modes import MODES, quirks
 from pipeline.errors import SourceError
-from pipeline.ingest.run import progress_enabled
 from pipeline.params import TrainParams
 from pipeline.train import learners as L
 from pipeline.train import store
@@ -34,11 +30,10 @@ from pipeline.train.splits import fold_participants, make_splits
 TABLES = {
     "gap": "examples_gap",
     "object": "examples_object",
-    "segment": "examples_segment",
+    "path": "examples_path",
     "direction": "examples_direction",
     "arm": "examples_arm",
 }
-MODELS = ("gap", "object", "segment", "direction", "arm_sh", "arm_el")
 
 
 def fold_seed(seed: int, mode: str, fold: int) -> np.random.Generator:
@@ -75,7 +70,7 @@ def train_fold(
                     )
                 }
             else:
-                cap = params.segment_max_rows if learner == "segment" else None
+                cap = params.path_max_rows if learner == "path" else None
                 fits = {
                     learner: L.train_binary(
                         x, df["label"].to_numpy(), rng, leaky, params.mc_splits, cap
@@ -130,38 +125,18 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
     report: dict = {"protocol": params.protocol, "folds": params.folds, "modes": {}}
     with atomic_dir(out_dir) as tmp:
         pq.write_table(splits, tmp / "splits.parquet")
-        bar = tqdm(total=len(jobs), desc="train", unit="fold", disable=not progress_enabled(quiet))
         args = [
             (str(seg_dir), str(tmp), m, k, fold_participants(splits, k, "train"), params)
             for m, k in jobs
         ]
-        results = {}
-        if params.workers == 1:
-            for a in args:
-                results[a[2:4]] = train_fold(*a)
-                bar.update()
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with cf.ProcessPoolExecutor(
-                params.workers, mp_context=ctx, initializer=_single_thread
-            ) as pool:
-                futures = {pool.submit(train_fold, *a): a[2:4] for a in args}
-                for fut in cf.as_completed(futures):
-                    results[futures[fut]] = fut.result()
-                    bar.update()
-        bar.close()
+        done = parallel.run_tasks(
+            train_fold, args, workers=params.workers, desc="train", unit="fold", quiet=quiet
+        )
+        results = {job[2:4]: summary for job, summary in done}
         for (mode, k), summary in sorted(results.items()):
             report["modes"].setdefault(mode, {})[f"fold_{k}"] = summary
         (tmp / "report.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
     return report
-
-
-def _single_thread() -> None:
-    """Workers share 2 cores: one BLAS thread each."""
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
-    os.environ["OMP_NUM_THREADS"] = "1"
 
 
 def save_recording(path, out_dir, seg_dir, modes, bins: int = 30) -> None:
@@ -183,7 +158,7 @@ def save_recording(path, out_dir, seg_dir, modes, bins: int = 30) -> None:
         )
     histograms = []
     for mode in modes:
-        for learner in ("gap", "object", "segment"):
+        for learner in ("gap", "object", "path"):
             df = pd.read_parquet(seg_dir / mode / f"{TABLES[learner]}.parquet")
             for feature in L.FEATURES[learner]:
                 values = df[feature].to_numpy(dtype=float)

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
+from pipeline import ingested
 from pipeline.core import taskspace as ts
 from pipeline.core.segmentation import Event, Rejected, TrialInput
 from pipeline.dataset import BODIES
@@ -36,7 +36,7 @@ class Demo:
 
 def demo_trials(ingest_dir: Path) -> pa.Table:
     """Structured, successful, ok trials: the demonstrations (§1.1)."""
-    trials = pq.read_table(Path(ingest_dir) / "trials.parquet")
+    trials = ingested.trials(ingest_dir)
     keep = pc.and_(
         pc.and_(pc.equal(trials["block"], "structured"), pc.equal(trials["outcome"], "Success")),
         pc.equal(trials["status"], "ok"),
@@ -50,21 +50,10 @@ def participant_demos(
     """The demos of one participant, inputs built from frames, objects and interactions."""
     ingest_dir = Path(ingest_dir)
     wanted = {r["trial"] for r in trials}
-    frames = pq.read_table(
-        ingest_dir / "frames" / f"{participant}.parquet", filters=[("trial", "in", sorted(wanted))]
-    )
-    objects = _grouped(
-        pq.read_table(ingest_dir / "objects.parquet", filters=[("participant", "=", participant)])
-    )
-    logs = _grouped(
-        pq.read_table(
-            ingest_dir / "interactions.parquet", filters=[("participant", "=", participant)]
-        )
-    )
+    frames = ingested.frames(ingest_dir, participant, sorted(wanted))  # sorted, no repeats
+    objects = _grouped(ingested.objects(ingest_dir, participant))
+    logs = _grouped(ingested.interactions(ingest_dir, participant))
     trial_col = frames.column("trial").to_numpy()
-    order = np.argsort(trial_col, kind="stable")
-    frames = frames.take(pa.array(order))
-    trial_col = trial_col[order]
     bounds = {t: (int(a), int(b)) for t, a, b in _runs(trial_col)}
     out = []
     for row in trials:
