@@ -64,9 +64,10 @@ def _train(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     report = run(params, args.inp, args.out, modes, quiet=args.quiet)
     if args.rrd:
-        from pipeline.train.run import save_recording
+        from pipeline.train.run import TABLES
+        from pipeline.train.view import save_recording
 
-        save_recording(args.rrd, args.out, args.inp, modes)
+        save_recording(args.rrd, args.out, args.inp, modes, TABLES)
     for mode, folds in report["modes"].items():
         for fold, learners in folds.items():
             v = {
@@ -157,15 +158,14 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from pipeline import rerun_io
-    from pipeline.segment.view import demo_view, parse_trial
+    from pipeline.segment.view import demo_view, parse_trial, save_demos, show_demos
 
     view = demo_view(args.inp, args.participant, parse_trial(args.trial), args.mode)
     if args.save:
-        rerun_io.save_demos(args.save, [view])
+        save_demos(args.save, [view])
         print(f"view: saved {args.save}", file=sys.stderr)
     else:
-        rerun_io.show_demos([view])
+        show_demos([view])
     return 0
 
 

@@ -1,4 +1,7 @@
-"""All rerun calls of the pipeline: recordings a person opens to inspect trials.
+"""The rerun base: the display frame, colours, saving a recording, reading one back, and
+the scene of a recorded trial that the ingest, segment and evaluate views draw on.
+
+Each stage keeps its own view beside it (`<stage>/view.py`).
 
 Frames: the data are in Unity's left-handed frame (x right, y up, z away from the
 participant). Rerun shows them in a right-handed, z-up frame made by swapping y and z:
@@ -13,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -87,7 +89,7 @@ def save_recording(path: str | Path, blueprint: rrb.Blueprint, log) -> None:
         rec.disconnect()
 
 
-def _indexes(time: np.ndarray, present: np.ndarray | None = None) -> list[rr.TimeColumn]:
+def trial_indexes(time: np.ndarray, present: np.ndarray | None = None) -> list[rr.TimeColumn]:
     """The three timelines of a track, restricted to the samples where `present`."""
     time = np.asarray(time, dtype=np.float64)
     t0 = time[0] if len(time) else 0.0
@@ -101,7 +103,8 @@ def _indexes(time: np.ndarray, present: np.ndarray | None = None) -> list[rr.Tim
     ]
 
 
-def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
+def log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
+    """Draw a recorded trial: table, walls, start, moving obstacles, target, the arm."""
     root = f"trials/{trial.name}"
     rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log(f"{root}/info", rr.TextDocument(trial.info, media_type="text/markdown"), static=True)
@@ -134,7 +137,7 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
             )
         elif kind == "obstacle":
             obstacles.append(row)
-    indexes = _indexes(trial.time)
+    indexes = trial_indexes(trial.time)
     for row in obstacles:
         key = BODIES[row["object"]]
         positions = trial.bodies[key]
@@ -144,7 +147,7 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
         yaw = -np.radians(np.nan_to_num(trial.yaw_deg[key][present]))
         rec.send_columns(
             f"{root}/obstacles/{row['object']}",
-            indexes=_indexes(trial.time, present),
+            indexes=trial_indexes(trial.time, present),
             columns=rr.Boxes3D.columns(
                 centers=to_display(positions[present]),
                 half_sizes=np.tile(np.asarray(size) / 2, (n, 1)),
@@ -160,7 +163,7 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
         n = int(present.sum())
         rec.send_columns(
             f"{root}/target",
-            indexes=_indexes(trial.time, present),
+            indexes=trial_indexes(trial.time, present),
             columns=rr.Cylinders3D.columns(
                 centers=to_display(pos[present]),
                 lengths=np.full(n, target["height"]),
@@ -194,114 +197,8 @@ def _log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
     )
 
 
-@dataclasses.dataclass(frozen=True)
-class DemoOverlay:
-    """The segmentation drawn over a trial.
-
-    Attributes:
-        gaps: (8, 6) gap boxes as Unity (x, y, z) centre and (width, height, depth) [m].
-        chosen_gaps: gap ids (1-8) the human went through.
-        rows: ((label, y, z), ...) row lines across the table at height y, depth z [m].
-        keypoints: ((label, Unity xyz [m], sample), ...).
-        decisions: markdown text, the decision per row.
-        angles: (n, 2) shoulder and elbow angle per sample [rad].
-    """
-
-    gaps: np.ndarray
-    chosen_gaps: tuple[int, ...]
-    rows: tuple[tuple[str, float, float], ...]
-    keypoints: tuple[tuple[str, np.ndarray, int], ...]
-    decisions: str
-    angles: np.ndarray
-
-
-def _log_overlay(rec: rr.RecordingStream, trial: TrialTracks, overlay: DemoOverlay) -> None:
-    root = f"trials/{trial.name}"
-    for k, box in enumerate(overlay.gaps, start=1):
-        chosen = k in overlay.chosen_gaps
-        rec.log(
-            f"{root}/gaps/gap_{k}",
-            rr.Boxes3D(
-                centers=[to_display(box[:3])],
-                sizes=[extent_to_display(*box[3:])],
-                colors=[COLORS["gap_chosen"] if chosen else COLORS["gap"]],
-                fill_mode="solid",
-                labels=[f"gap {k}" + (" (chosen)" if chosen else "")],
-            ),
-            static=True,
-        )
-    x0, x1 = -0.37, 0.37
-    for label, y, z in overlay.rows:
-        rec.log(
-            f"{root}/rows/{label.replace(' ', '_')}",
-            rr.LineStrips3D(
-                [to_display([[x0, y, z], [x1, y, z]])], colors=[COLORS["row"]], labels=[label]
-            ),
-            static=True,
-        )
-    rec.log(
-        f"{root}/keypoints",
-        rr.Points3D(
-            to_display(np.array([p for _, p, _ in overlay.keypoints])),
-            labels=[label for label, _, _ in overlay.keypoints],
-            colors=[COLORS["keypoint"]] * len(overlay.keypoints),
-            radii=[0.01] * len(overlay.keypoints),
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{root}/decisions",
-        rr.TextDocument(overlay.decisions, media_type="text/markdown"),
-        static=True,
-    )
-    indexes = _indexes(trial.time)
-    for j, name in enumerate(("theta_sh", "theta_el")):
-        rec.send_columns(
-            f"{root}/angles/{name}",
-            indexes=indexes,
-            columns=rr.Scalars.columns(scalars=overlay.angles[:, j]),
-        )
-
-
-def save_demos(path: str | Path, demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
-    """Write one .rrd of segmented demos (scene, arm, gaps, keypoints, decisions, angles)."""
-    save_recording(path, _demo_blueprint([t for t, _ in demos]), lambda rec: _log_demos(rec, demos))
-
-
-def show_demos(demos: list[tuple[TrialTracks, DemoOverlay]]) -> None:
-    """Open the rerun viewer on segmented demos (needs a display)."""
-    rec = rr.RecordingStream(APP_ID, recording_id="hlp-view")
-    rec.spawn(default_blueprint=_demo_blueprint([t for t, _ in demos]))
-    _log_demos(rec, demos)
-    rec.flush()
-
-
-def _log_demos(rec, demos) -> None:
-    for trial, overlay in demos:
-        _log_trial(rec, trial)
-        _log_overlay(rec, trial, overlay)
-
-
-def _demo_blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
-    views = [
-        rrb.Horizontal(
-            _scene_view(t),
-            rrb.Vertical(
-                rrb.TextDocumentView(origin=f"trials/{t.name}/decisions", name="decisions"),
-                rrb.TimeSeriesView(origin=f"trials/{t.name}/angles", name="arm angles [rad]"),
-                row_shares=[1, 1],
-            ),
-            column_shares=[3, 2],
-            name=t.name,
-        )
-        for t in trials
-    ]
-    return rrb.Blueprint(
-        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
-    )
-
-
-def _scene_view(t: TrialTracks) -> rrb.Spatial3DView:
+def scene_view(t: TrialTracks) -> rrb.Spatial3DView:
+    """The 3D view of a trial, the camera behind the participant."""
     return rrb.Spatial3DView(
         origin=f"trials/{t.name}",
         name=t.name,
@@ -309,31 +206,6 @@ def _scene_view(t: TrialTracks) -> rrb.Spatial3DView:
             position=(0.0, -0.75, 1.75), look_target=(0.0, 0.0, 0.73), eye_up=(0, 0, 1)
         ),
     )
-
-
-def _blueprint(trials: Iterable[TrialTracks]) -> rrb.Blueprint:
-    views = [
-        rrb.Horizontal(
-            _scene_view(t),
-            rrb.TextDocumentView(origin=f"trials/{t.name}/info", name="info"),
-            column_shares=[4, 1],
-            name=t.name,
-        )
-        for t in trials
-    ]
-    return rrb.Blueprint(
-        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
-    )
-
-
-def save_trials(path: str | Path, trials: list[TrialTracks]) -> None:
-    """Write one .rrd recording holding every trial, atomically."""
-
-    def log(rec):
-        for trial in trials:
-            _log_trial(rec, trial)
-
-    save_recording(path, _blueprint(trials), log)
 
 
 _SUMMARY_LINE = re.compile(
@@ -358,200 +230,3 @@ def summarize(path: str | Path) -> dict[str, dict]:
             "columns": split(m["cols"]),
         }
     return out
-
-
-# ---- train: what the learners learned -------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class LearnerScores:
-    """Validation scores of one learner's Monte-Carlo splits in one mode and fold."""
-
-    mode: str
-    learner: str
-    fold: int
-    scores: list[dict]  # per split: metric -> value
-    chosen: int
-
-
-@dataclasses.dataclass(frozen=True)
-class FeatureHistogram:
-    """A feature's distribution per class: shared bin edges and counts per class."""
-
-    mode: str
-    learner: str
-    feature: str
-    edges: np.ndarray
-    counts: dict[str, np.ndarray]
-
-
-def save_training(
-    path: str | Path, scores: list[LearnerScores], histograms: list[FeatureHistogram]
-) -> None:
-    """logs/train.rrd: validation scores per split (timeline `mc_split`, the chosen split
-    marked) and per-class feature histograms (bar charts over the bin centres)."""
-    blueprint = rrb.Blueprint(
-        rrb.Tabs(
-            rrb.TimeSeriesView(origin="train", name="validation scores"),
-            rrb.BarChartView(origin="features", name="feature distributions"),
-        ),
-        collapse_panels=False,
-    )
-    save_recording(path, blueprint, lambda rec: _log_training(rec, scores, histograms))
-
-
-def _log_training(rec, scores: list[LearnerScores], histograms: list[FeatureHistogram]):
-    for s in scores:
-        root = f"train/{s.mode}/{s.learner}/fold_{s.fold}"
-        metrics = [k for k, v in s.scores[0].items() if isinstance(v, float)]
-        for metric in metrics:
-            values = np.array([split[metric] for split in s.scores], dtype=np.float64)
-            rec.send_columns(
-                f"{root}/{metric}",
-                indexes=[rr.TimeColumn("mc_split", sequence=np.arange(len(values)))],
-                columns=rr.Scalars.columns(scalars=values),
-            )
-        rec.log(
-            f"{root}/chosen",
-            rr.TextDocument(
-                f"chosen split {s.chosen}: "
-                + ", ".join(f"{k} {s.scores[s.chosen][k]:.4f}" for k in metrics)
-            ),
-            static=True,
-        )
-    for h in histograms:
-        centres = (h.edges[:-1] + h.edges[1:]) / 2
-        for label, counts in h.counts.items():
-            rec.log(
-                f"features/{h.mode}/{h.learner}/{h.feature}/class_{label}",
-                rr.BarChart(counts.astype(np.float64), abscissa=centres),
-                static=True,
-            )
-
-
-# ---- evaluate: the human beside the plan ----------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class PlanView:
-    """One test trial: the scene, the human's path and keypoints, the plan and its arm.
-
-    Planar (x, z) [m] in the dataset's frame; drawn in 2D with z up.
-    """
-
-    name: str
-    obstacles_c: np.ndarray
-    obstacle_labels: list[str]
-    gaps_bl: np.ndarray
-    target_c: np.ndarray
-    hand_path: np.ndarray
-    human_keypoints: np.ndarray
-    human_labels: list[str]
-    plan_keypoints: np.ndarray
-    plan_labels: list[str]
-    plan_arms: np.ndarray  # (steps, 4, 2): neck, shoulder, elbow, hand per step
-    text: str
-
-
-def save_plans(path: str | Path, views: list[PlanView]) -> None:
-    """logs/evaluate.rrd: per trial, the human's path and keypoints beside the planned
-    keypoints and the estimated arm per step (timeline `plan_step`), decisions as text."""
-    tabs = [
-        rrb.Horizontal(
-            rrb.Spatial2DView(origin=f"plans/{v.name}/scene", name=v.name),
-            rrb.TextDocumentView(origin=f"plans/{v.name}/decisions"),
-            column_shares=[3, 1],
-            name=v.name,
-        )
-        for v in views
-    ]
-
-    def log(rec):
-        for v in views:
-            _log_plan(rec, v)
-
-    save_recording(path, rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False), log)
-
-
-def _flip(xz: np.ndarray) -> np.ndarray:
-    """Planar (x, z) -> 2D view coordinates (rerun's 2D y points down, so z is negated)."""
-    return np.asarray(xz, dtype=np.float64) * np.array([1.0, -1.0])
-
-
-def _boxes(rects_c: np.ndarray, **kwargs) -> rr.Boxes2D:
-    rects_c = np.asarray(rects_c, dtype=np.float64).reshape(-1, 4)
-    return rr.Boxes2D(centers=_flip(rects_c[:, :2]), sizes=rects_c[:, 2:], **kwargs)
-
-
-def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
-    root = f"plans/{v.name}/scene"
-    table = np.array([[-0.37, -0.35], [0.37, -0.35], [0.37, 0.25], [-0.37, 0.25], [-0.37, -0.35]])
-    rec.log(f"{root}/table", rr.LineStrips2D([_flip(table)], colors=[COLORS["table"]]), static=True)
-    rec.log(
-        f"{root}/obstacles",
-        _boxes(
-            v.obstacles_c,
-            labels=v.obstacle_labels,
-            colors=[COLORS["obstacle"]] * len(v.obstacles_c),
-        ),
-        static=True,
-    )
-    gaps_c = np.column_stack([v.gaps_bl[:, :2] + v.gaps_bl[:, 2:] / 2, v.gaps_bl[:, 2:]])
-    rec.log(
-        f"{root}/gaps",
-        _boxes(
-            gaps_c,
-            labels=[f"gap {k + 1}" for k in range(len(gaps_c))],
-            colors=[COLORS["gap"]] * len(gaps_c),
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{root}/target",
-        _boxes(v.target_c, colors=[COLORS["target"]], labels=["Target"]),
-        static=True,
-    )
-    rec.log(
-        f"{root}/human/path",
-        rr.LineStrips2D([_flip(v.hand_path)], colors=[COLORS["hand_path"]]),
-        static=True,
-    )
-    rec.log(
-        f"{root}/human/keypoints",
-        rr.Points2D(
-            _flip(v.human_keypoints),
-            labels=v.human_labels,
-            colors=[COLORS["hand_path"]] * len(v.human_labels),
-            radii=0.008,
-        ),
-        static=True,
-    )
-    start = v.hand_path[:1]
-    rec.log(
-        f"{root}/plan/keypoints",
-        rr.LineStrips2D([_flip(np.vstack([start, v.plan_keypoints]))], colors=[COLORS["keypoint"]]),
-        static=True,
-    )
-    rec.log(
-        f"{root}/plan/labels",
-        rr.Points2D(
-            _flip(v.plan_keypoints),
-            labels=v.plan_labels,
-            colors=[COLORS["keypoint"]] * len(v.plan_labels),
-            radii=0.008,
-        ),
-        static=True,
-    )
-    steps = np.arange(len(v.plan_arms))
-    rec.send_columns(
-        f"{root}/plan/arm",
-        indexes=[rr.TimeColumn("plan_step", sequence=steps)],
-        columns=rr.LineStrips2D.columns(
-            strips=[_flip(a) for a in v.plan_arms], colors=np.tile(COLORS["arm"], (len(steps), 1))
-        ),
-    )
-    rec.log(
-        f"plans/{v.name}/decisions",
-        rr.TextDocument(v.text, media_type="text/markdown"),
-        static=True,
-    )

@@ -11,8 +11,9 @@ from pipeline import rerun_io, schemas
 from pipeline.cli import main
 from pipeline.evaluate.run import run as evaluate
 from pipeline.train.learners import MODELS
-from pipeline.train.run import save_recording
+from pipeline.train.run import TABLES
 from pipeline.train.splits import fold_participants
+from pipeline.train.view import save_recording
 
 
 def test_models_and_cards(sample_models):
@@ -60,10 +61,13 @@ def test_evaluate_writes_table1(sample_ingest, sample_segment, sample_models, tm
 
 def test_recordings_read_back(sample_ingest, sample_segment, sample_models, tmp_path):
     save_recording(
-        tmp_path / "train.rrd", sample_models, sample_segment, ("reference", "corrected")
+        tmp_path / "train.rrd", sample_models, sample_segment, ("reference", "corrected"), TABLES
     )
     summary = rerun_io.summarize(tmp_path / "train.rrd")
-    assert summary["train/reference/gap/fold_0/total"]["rows"] == 2
+    # One view per learner and metric: accuracies, RMSEs and row counts on their own axes.
+    assert summary["train/reference/gap/accuracy/total/fold_0"]["rows"] == 2  # 2 MC splits
+    assert "train/reference/arm_sh/rmse/rmse/fold_0" in summary
+    assert "rows/gap/reference/fold_0" in summary
     assert "features/reference/path/collision/class_1" in summary
     from pipeline.evaluate.view import save_recording as save_plans
 

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
+import rerun as rr
+import rerun.blueprint as rrb
 
 from pipeline import rerun_io
+from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
 from pipeline.evaluate.planning import human_of, segmented_demos, start_state
@@ -58,7 +62,7 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
                 ]
             )
             views.append(
-                rerun_io.PlanView(
+                PlanView(
                     name=f"{p}_T{demo.trial:03d}",
                     obstacles_c=scene.obstacles_c,
                     obstacle_labels=[n.removeprefix("FailOnTouchObstacle") for n in scene.names],
@@ -83,5 +87,139 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
                     text=text,
                 )
             )
-    rerun_io.save_plans(path, views)
+    save_plans(path, views)
     return [v.name for v in views]
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanView:
+    """One test trial: the scene, the human's path and keypoints, the plan and its arm.
+
+    Planar (x, z) [m] in the dataset's frame; drawn in 2D with z up.
+    """
+
+    name: str
+    obstacles_c: np.ndarray
+    obstacle_labels: list[str]
+    gaps_bl: np.ndarray
+    target_c: np.ndarray
+    hand_path: np.ndarray
+    human_keypoints: np.ndarray
+    human_labels: list[str]
+    plan_keypoints: np.ndarray
+    plan_labels: list[str]
+    plan_arms: np.ndarray  # (steps, 4, 2): neck, shoulder, elbow, hand per step
+    text: str
+
+
+def save_plans(path: str | Path, views: list[PlanView]) -> None:
+    """logs/evaluate.rrd: per trial, the human's path and keypoints beside the planned
+    keypoints and the estimated arm per step (timeline `plan_step`), decisions as text."""
+    tabs = [
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin=f"plans/{v.name}/scene", name=v.name),
+            rrb.TextDocumentView(origin=f"plans/{v.name}/decisions"),
+            column_shares=[3, 1],
+            name=v.name,
+        )
+        for v in views
+    ]
+
+    def log(rec):
+        for v in views:
+            _log_plan(rec, v)
+
+    rerun_io.save_recording(path, rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False), log)
+
+
+def _flip(xz: np.ndarray) -> np.ndarray:
+    """Planar (x, z) -> 2D view coordinates (rerun's 2D y points down, so z is negated)."""
+    return np.asarray(xz, dtype=np.float64) * np.array([1.0, -1.0])
+
+
+def _boxes(rects_c: np.ndarray, **kwargs) -> rr.Boxes2D:
+    rects_c = np.asarray(rects_c, dtype=np.float64).reshape(-1, 4)
+    return rr.Boxes2D(centers=_flip(rects_c[:, :2]), sizes=rects_c[:, 2:], **kwargs)
+
+
+def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
+    root = f"plans/{v.name}/scene"
+    x, y, w, d = ts.TABLE_C
+    table = np.array([[x - w / 2, y - d / 2], [x + w / 2, y - d / 2], [x + w / 2, y + d / 2]])
+    table = np.vstack([table, [[x - w / 2, y + d / 2], [x - w / 2, y - d / 2]]])
+    rec.log(
+        f"{root}/table",
+        rr.LineStrips2D([_flip(table)], colors=[rerun_io.COLORS["table"]]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/obstacles",
+        _boxes(
+            v.obstacles_c,
+            labels=v.obstacle_labels,
+            colors=[rerun_io.COLORS["obstacle"]] * len(v.obstacles_c),
+        ),
+        static=True,
+    )
+    gaps_c = np.column_stack([v.gaps_bl[:, :2] + v.gaps_bl[:, 2:] / 2, v.gaps_bl[:, 2:]])
+    rec.log(
+        f"{root}/gaps",
+        _boxes(
+            gaps_c,
+            labels=[f"gap {k + 1}" for k in range(len(gaps_c))],
+            colors=[rerun_io.COLORS["gap"]] * len(gaps_c),
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/target",
+        _boxes(v.target_c, colors=[rerun_io.COLORS["target"]], labels=["Target"]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/human/path",
+        rr.LineStrips2D([_flip(v.hand_path)], colors=[rerun_io.COLORS["hand_path"]]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/human/keypoints",
+        rr.Points2D(
+            _flip(v.human_keypoints),
+            labels=v.human_labels,
+            colors=[rerun_io.COLORS["hand_path"]] * len(v.human_labels),
+            radii=0.008,
+        ),
+        static=True,
+    )
+    start = v.hand_path[:1]
+    rec.log(
+        f"{root}/plan/keypoints",
+        rr.LineStrips2D(
+            [_flip(np.vstack([start, v.plan_keypoints]))], colors=[rerun_io.COLORS["keypoint"]]
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/plan/labels",
+        rr.Points2D(
+            _flip(v.plan_keypoints),
+            labels=v.plan_labels,
+            colors=[rerun_io.COLORS["keypoint"]] * len(v.plan_labels),
+            radii=0.008,
+        ),
+        static=True,
+    )
+    steps = np.arange(len(v.plan_arms))
+    rec.send_columns(
+        f"{root}/plan/arm",
+        indexes=[rr.TimeColumn("plan_step", sequence=steps)],
+        columns=rr.LineStrips2D.columns(
+            strips=[_flip(a) for a in v.plan_arms],
+            colors=np.tile(rerun_io.COLORS["arm"], (len(steps), 1)),
+        ),
+    )
+    rec.log(
+        f"plans/{v.name}/decisions",
+        rr.TextDocument(v.text, media_type="text/markdown"),
+        static=True,
+    )

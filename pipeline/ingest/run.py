@@ -17,12 +17,11 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import pyarrow as pa
-import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from pipeline import ingested, parallel, rerun_io, schemas
+from pipeline import parallel, schemas
 from pipeline.atomic import atomic_dir
-from pipeline.dataset import PARTICIPANT_RE, TRIAL_DIR_RE
+from pipeline.dataset import PARTICIPANT_RE
 from pipeline.errors import SourceError
 from pipeline.ingest.faults import CODES
 from pipeline.ingest.participant import ParticipantResult, ingest_participant
@@ -71,6 +70,8 @@ def run(
         report = _report(spec.path, trials, results, participants, ignored_top)
         (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     if rrd_path is not None:
+        from pipeline.ingest.view import save_recording
+
         save_recording(out_dir, params.rerun_trials, rrd_path)
     return report
 
@@ -159,58 +160,3 @@ def _report(source: str, trials: pa.Table, results, participants, ignored_top) -
         "ignored_files": sorted([*ignored_top, *(f for r in results for f in r.ignored_files)]),
         "source_problems": [p for r in results for p in r.problems],
     }
-
-
-def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[str]:
-    """Write logs/ingest.rrd for the selected ok trials; return the ones logged."""
-    out_dir = Path(out_dir)
-    trials = pq.read_table(out_dir / "trials.parquet")
-    objects = pq.read_table(out_dir / "objects.parquet")
-    ok = {
-        f"{p}/T{t:03d}"
-        for p, t, s in zip(
-            *(trials.column(c).to_pylist() for c in ("participant", "trial", "status")), strict=True
-        )
-        if s == "ok"
-    }
-    chosen = [ref for ref in selection if ref in ok]
-    if not chosen and ok:
-        chosen = sorted(ok)[:1]
-    views = []
-    for ref in chosen:
-        participant, t = ref.split("/")
-        trial = int(TRIAL_DIR_RE.match(t).group(1))
-        views.append(_trial_tracks(out_dir, trials, objects, participant, trial))
-    rerun_io.save_trials(rrd_path, views)
-    return chosen
-
-
-def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.TrialTracks:
-    frames = ingested.trial_frames(out_dir, participant, trial)
-    sel = pc.and_(pc.equal(objects["participant"], participant), pc.equal(objects["trial"], trial))
-    layout = objects.filter(sel).to_pylist()
-    row = trials.filter(
-        pc.and_(pc.equal(trials["participant"], participant), pc.equal(trials["trial"], trial))
-    ).to_pylist()[0]
-    bodies, yaw = ingested.body_tracks(frames)
-    shown = {**row, "duration": f"{row['duration']:.2f} s"}
-    keys = (
-        "participant",
-        "trial",
-        "block",
-        "outcome",
-        "shared_trial",
-        "trial_name",
-        "handedness",
-        "n_samples",
-        "duration",
-    )
-    info = "\n".join(f"- **{k}**: {'-' if shown[k] is None else shown[k]}" for k in keys)
-    return rerun_io.TrialTracks(
-        name=f"{participant}_T{trial:03d}",
-        time=frames.column("time").to_numpy(),
-        bodies=bodies,
-        yaw_deg=yaw,
-        layout=layout,
-        info=info,
-    )

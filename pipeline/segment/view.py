@@ -7,14 +7,19 @@ whole demo is shown mirrored (x negated), as the learners see it.
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
+import rerun as rr
+import rerun.blueprint as rrb
 
 from pipeline import ingested, rerun_io
 from pipeline.core import arm
 from pipeline.core import examples as ex
+from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.segmentation import Rejected, segment_trial
 from pipeline.dataset import TRIAL_DIR_RE
@@ -87,7 +92,7 @@ def _tracks(ingest_dir, participant, trial, mirror, row, mode) -> rerun_io.Trial
     )
 
 
-def _overlay(demo, seg, labels: dict[str, str], tracks) -> rerun_io.DemoOverlay:
+def _overlay(demo, seg, labels: dict[str, str], tracks) -> DemoOverlay:
     scene = demo.inp.scene
     table_y = next((r["y"] for r in tracks.layout if r["object"] == "TableTop"), 0.73)
     box_y = table_y + OBSTACLE_HEIGHT / 2
@@ -131,7 +136,7 @@ def _overlay(demo, seg, labels: dict[str, str], tracks) -> rerun_io.DemoOverlay:
     )
     chosen = tuple(g for g in seg.selected_gaps if g)
     rows = tuple((f"row {k + 1}", table_y + 0.001, float(z)) for k, z in enumerate(scene.row_y))
-    return rerun_io.DemoOverlay(gaps, chosen, rows, tuple(keypoints), "\n".join(lines), config)
+    return DemoOverlay(gaps, chosen, rows, tuple(keypoints), "\n".join(lines), config)
 
 
 def demo_refs(selection, ingest_dir: Path) -> list[tuple[str, int]]:
@@ -157,5 +162,121 @@ def save_segment_recording(ingest_dir: Path, selection, mode: str, path) -> list
             views.append(demo_view(ingest_dir, participant, trial, mode))
         except HlpError:
             continue
-    rerun_io.save_demos(path, views)
+    save_demos(path, views)
     return [t.name for t, _ in views]
+
+
+# ---- drawing ------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class DemoOverlay:
+    """The segmentation drawn over a trial.
+
+    Attributes:
+        gaps: (8, 6) gap boxes as Unity (x, y, z) centre and (width, height, depth) [m].
+        chosen_gaps: gap ids (1-8) the human went through.
+        rows: ((label, y, z), ...) row lines across the table at height y, depth z [m].
+        keypoints: ((label, Unity xyz [m], sample), ...).
+        decisions: markdown text, the decision per row.
+        angles: (n, 2) shoulder and elbow angle per sample [rad].
+    """
+
+    gaps: np.ndarray
+    chosen_gaps: tuple[int, ...]
+    rows: tuple[tuple[str, float, float], ...]
+    keypoints: tuple[tuple[str, np.ndarray, int], ...]
+    decisions: str
+    angles: np.ndarray
+
+
+def _log_overlay(
+    rec: rr.RecordingStream, trial: rerun_io.TrialTracks, overlay: DemoOverlay
+) -> None:
+    root = f"trials/{trial.name}"
+    for k, box in enumerate(overlay.gaps, start=1):
+        chosen = k in overlay.chosen_gaps
+        rec.log(
+            f"{root}/gaps/gap_{k}",
+            rr.Boxes3D(
+                centers=[rerun_io.to_display(box[:3])],
+                sizes=[rerun_io.extent_to_display(*box[3:])],
+                colors=[rerun_io.COLORS["gap_chosen"] if chosen else rerun_io.COLORS["gap"]],
+                fill_mode="solid",
+                labels=[f"gap {k}" + (" (chosen)" if chosen else "")],
+            ),
+            static=True,
+        )
+    x0, x1 = ts.TABLE_LEFT, ts.TABLE_RIGHT
+    for label, y, z in overlay.rows:
+        rec.log(
+            f"{root}/rows/{label.replace(' ', '_')}",
+            rr.LineStrips3D(
+                [rerun_io.to_display([[x0, y, z], [x1, y, z]])],
+                colors=[rerun_io.COLORS["row"]],
+                labels=[label],
+            ),
+            static=True,
+        )
+    rec.log(
+        f"{root}/keypoints",
+        rr.Points3D(
+            rerun_io.to_display(np.array([p for _, p, _ in overlay.keypoints])),
+            labels=[label for label, _, _ in overlay.keypoints],
+            colors=[rerun_io.COLORS["keypoint"]] * len(overlay.keypoints),
+            radii=[0.01] * len(overlay.keypoints),
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{root}/decisions",
+        rr.TextDocument(overlay.decisions, media_type="text/markdown"),
+        static=True,
+    )
+    indexes = rerun_io.trial_indexes(trial.time)
+    for j, name in enumerate(("theta_sh", "theta_el")):
+        rec.send_columns(
+            f"{root}/angles/{name}",
+            indexes=indexes,
+            columns=rr.Scalars.columns(scalars=overlay.angles[:, j]),
+        )
+
+
+def save_demos(path: str | Path, demos: list[tuple[rerun_io.TrialTracks, DemoOverlay]]) -> None:
+    """Write one .rrd of segmented demos (scene, arm, gaps, keypoints, decisions, angles)."""
+    rerun_io.save_recording(
+        path, _demo_blueprint([t for t, _ in demos]), lambda rec: _log_demos(rec, demos)
+    )
+
+
+def show_demos(demos: list[tuple[rerun_io.TrialTracks, DemoOverlay]]) -> None:
+    """Open the rerun viewer on segmented demos (needs a display)."""
+    rec = rr.RecordingStream(rerun_io.APP_ID, recording_id="hlp-view")
+    rec.spawn(default_blueprint=_demo_blueprint([t for t, _ in demos]))
+    _log_demos(rec, demos)
+    rec.flush()
+
+
+def _log_demos(rec, demos) -> None:
+    for trial, overlay in demos:
+        rerun_io.log_trial(rec, trial)
+        _log_overlay(rec, trial, overlay)
+
+
+def _demo_blueprint(trials: Iterable[rerun_io.TrialTracks]) -> rrb.Blueprint:
+    views = [
+        rrb.Horizontal(
+            rerun_io.scene_view(t),
+            rrb.Vertical(
+                rrb.TextDocumentView(origin=f"trials/{t.name}/decisions", name="decisions"),
+                rrb.TimeSeriesView(origin=f"trials/{t.name}/angles", name="arm angles [rad]"),
+                row_shares=[1, 1],
+            ),
+            column_shares=[3, 2],
+            name=t.name,
+        )
+        for t in trials
+    ]
+    return rrb.Blueprint(
+        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
+    )

@@ -137,32 +137,3 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
             report["modes"].setdefault(mode, {})[f"fold_{k}"] = summary
         (tmp / "report.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
     return report
-
-
-def save_recording(path, out_dir, seg_dir, modes, bins: int = 30) -> None:
-    """logs/train.rrd from the saved cards and the example tables."""
-    from pipeline import rerun_io
-
-    out_dir, seg_dir = Path(out_dir), Path(seg_dir)
-    scores = []
-    for card_path in sorted(out_dir.glob("*/fold_*/*.json")):
-        card = store.card(card_path)
-        scores.append(
-            rerun_io.LearnerScores(
-                card["mode"],
-                card["learner"],
-                card["fold"],
-                card["validation"],
-                card["chosen_split"],
-            )
-        )
-    histograms = []
-    for mode in modes:
-        for learner in ("gap", "object", "path"):
-            df = pd.read_parquet(seg_dir / mode / f"{TABLES[learner]}.parquet")
-            for feature in L.FEATURES[learner]:
-                values = df[feature].to_numpy(dtype=float)
-                edges = np.histogram_bin_edges(values, bins)
-                counts = {str(c): np.histogram(values[df["label"] == c], edges)[0] for c in (0, 1)}
-                histograms.append(rerun_io.FeatureHistogram(mode, learner, feature, edges, counts))
-    rerun_io.save_training(path, scores, histograms)
