@@ -73,6 +73,15 @@ TRIAL_DIR_RE = re.compile(r"^T(\d{3})$")
 MOVEMENT_RE = re.compile(r"^(?P<stem>.+)_movement_T(?P<trial>\d{3})\.csv$")
 
 
+OBSTACLE_PREFIX = "FailOnTouchObstacle"
+OBSTACLE_HEIGHT = 0.12  # m, every VR obstacle's height
+
+
+def display_name(name: str) -> str:
+    """A short name for an object: 'FailOnTouchObstacleMed-1' -> 'Med-1'."""
+    return name.removeprefix(OBSTACLE_PREFIX)
+
+
 def trial_dir(trial: int) -> str:
     """Folder name of a trial number, e.g. 25 -> 'T025'."""
     return f"T{trial:03d}"

@@ -16,7 +16,7 @@ import pyarrow.compute as pc
 
 from pipeline import ingested
 from pipeline.core import taskspace as ts
-from pipeline.core.segmentation import Event, Rejected, TrialInput
+from pipeline.core.segmentation import Event, Rejected, TrialInput, named_row
 from pipeline.dataset import BODIES
 
 FIRST_ROW_Z = -0.105  # the reference's layout check (§1.4)
@@ -105,7 +105,7 @@ def _trial_input(frames: pa.Table, layout: list[dict], log: list[dict], mirror: 
     if len(target) != 1 or not start:
         raise Rejected("bad_scene", "the layout has no single Target or no StartPoint")
     for r in obstacles:
-        if not r["object"].endswith("-1") and r["z"] != FIRST_ROW_Z:
+        if named_row(r["object"]) == 1 and r["z"] != FIRST_ROW_Z:
             raise Rejected("layout_check", f"first-row {r['object']} at z={r['z']}, not -0.105")
     try:
         scene = ts.make_scene(

@@ -23,7 +23,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pipeline.atomic import atomic_file
-from pipeline.dataset import BODIES
+from pipeline.dataset import BODIES, display_name
 
 APP_ID = "hlp"
 ARM_JOINTS = ("shoulder", "elbow", "wrist", "hand")
@@ -153,7 +153,7 @@ def log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
                 half_sizes=np.tile(np.asarray(size) / 2, (n, 1)),
                 rotation_axis_angles=[rr.RotationAxisAngle(axis=(0, 0, 1), radians=a) for a in yaw],
                 colors=np.tile(COLORS["obstacle"], (n, 1)),
-                labels=[row["object"].removeprefix("FailOnTouchObstacle")] * n,
+                labels=[display_name(row["object"])] * n,
             ),
         )
     target = next((r for r in trial.layout if r["kind"] == "target"), None)

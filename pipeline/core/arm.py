@@ -23,6 +23,29 @@ class ArmLengths:
         return self.l_se + self.l_eh
 
 
+# A typical right arm of the dataset (means over its first samples): link lengths, and the
+# shoulder and elbow relative to the hand at the start [m]. For scenes without a person.
+TYPICAL_LENGTHS = ArmLengths(0.18, 0.24)
+TYPICAL_SHOULDER = (0.14, -0.32)
+TYPICAL_ELBOW = (0.10, -0.19)
+
+
+def start_state(hand, shoulder, elbow, lengths: ArmLengths):
+    """(lengths, configuration, joints) of an arm at the start of a reach: the planner's
+    inputs (§8), the neck placed as in §5.1 (L0 = |S - E| to -x)."""
+    hand, shoulder, elbow = (np.asarray(v, float) for v in (hand, shoulder, elbow))
+    neck_xy = neck(shoulder[None], elbow[None])[0]
+    config = configuration(hand, elbow, shoulder, neck_xy)
+    joints = {"neck": neck_xy, "shoulder": shoulder, "elbow": elbow, "hand": hand}
+    return lengths, config, joints
+
+
+def typical_start_state(hand):
+    """`start_state` of the typical arm with its hand at `hand` (x, y) [m]."""
+    hand = np.asarray(hand, float)
+    return start_state(hand, hand + TYPICAL_SHOULDER, hand + TYPICAL_ELBOW, TYPICAL_LENGTHS)
+
+
 def link_lengths(hand: np.ndarray, elbow: np.ndarray, shoulder: np.ndarray) -> ArmLengths:
     """Mean |S - E| and |E - H| over all samples (§5.1)."""
     return ArmLengths(

@@ -22,6 +22,19 @@ class Human:
     object_flags: np.ndarray  # (n,) obstacles moved
 
 
+def s_hlp(d, e) -> float:
+    """s_HLP = 1 / (2 N_R) * sum_n I(D_n) (I(D_n) + I(E_n)) of per-row flags d, e (0/1)."""
+    return sum(dn * (dn + en) for dn, en in zip(d, e, strict=True)) / (2 * len(d))
+
+
+def agreement(a, b) -> float:
+    """s_HLP between two sets of per-row choices ((kind, element), ...): the paper's
+    definition, D_n = same kind, E_n = same element too."""
+    d = [int(ka == kb) for (ka, _), (kb, _) in zip(a, b, strict=True)]
+    e = [int(dn and ea == eb) for dn, (_, ea), (_, eb) in zip(d, a, b, strict=True)]
+    return s_hlp(d, e)
+
+
 @dataclasses.dataclass(frozen=True)
 class Score:
     d: tuple[int, int]
@@ -29,7 +42,7 @@ class Score:
 
     @property
     def s_hlp(self) -> float:
-        return sum(d * (d + e) for d, e in zip(self.d, self.e, strict=True)) / 4
+        return s_hlp(self.d, self.e)
 
 
 def score_elements(human: Human, decisions, elements) -> Score:

@@ -101,7 +101,9 @@ class Segmentation:
         return flags
 
 
-def _row_of(name: str) -> int:
+def named_row(name: str) -> int:
+    """The row (1 near, 2 far) the dataset's naming gives an obstacle: a "-1" suffix marks
+    the far one (hlp-reference.md §1.2)."""
     return 2 if name.endswith("-1") else 1
 
 
@@ -115,11 +117,11 @@ def interaction_decision(log: tuple[Event, ...]):
             first[e.obj] = e
     chosen = []
     for row in (1, 2):
-        events = [e for e in first.values() if _row_of(e.obj) == row]
+        events = [e for e in first.values() if named_row(e.obj) == row]
         if events:
             chosen.append(min(events, key=lambda e: e.start_time))  # first on ties
     chosen.sort(key=lambda e: kept.index(e))
-    flags = tuple(int(any(_row_of(e.obj) == r for e in chosen)) for r in (1, 2))
+    flags = tuple(int(any(named_row(e.obj) == r for e in chosen)) for r in (1, 2))
     return flags, tuple(e.obj for e in chosen), tuple(chosen + target_rows)
 
 
@@ -196,8 +198,8 @@ def segment_trial(inp: TrialInput, quirks: Quirks) -> Segmentation:
             raise Rejected("period_before_start", f"'{name}' moves from the first sample")
 
     sel = _selected_gaps(gap_flags, flags)
-    obj_times = {_row_of(m): periods[m] for m in moved if m in periods}
-    obj_index = {_row_of(m): scene.names.index(m) for m in moved}
+    obj_times = {named_row(m): periods[m] for m in moved if m in periods}
+    obj_index = {named_row(m): scene.names.index(m) for m in moved}
     keypoints = [Keypoint("start", 0, "", 0, config[0], "--", np.zeros(2))]
     prev = hand[0]
     gap_time = None
@@ -304,7 +306,7 @@ def _moved_by_arm(log: tuple[Event, ...]) -> tuple[str | None, str | None]:
     out: list[str | None] = [None, None]
     for e in log:
         if e.kind in MOVE_TYPES and e.obj != TARGET and e.dominant in ARM_PARTS:
-            row = _row_of(e.obj) - 1
+            row = named_row(e.obj) - 1
             if out[row] is None:
                 out[row] = e.obj
     return out[0], out[1]
@@ -320,7 +322,7 @@ def _moved_by_geometry(inp: TrialInput, goal: int) -> tuple[str | None, str | No
             continue
         end = min(goal, len(track) - 1)
         d = float(np.hypot(*(track[end] - track[0])))
-        row = _row_of(name) - 1
+        row = named_row(name) - 1
         if d > best[row]:
             best[row], out[row] = d, name
     return out[0], out[1]

@@ -42,7 +42,6 @@ ENTRY = 0.04  # m in front of a row's obstacles: where the hand lines up with a 
 PUSH_CLEARANCE = 0.015  # m between the hand and the face it pushes, before pushing
 PUSH_EDGE = 0.01  # m, a pushed obstacle stays this far inside the table's edge
 MIN_GAP = HAND_WIDTH + 2 * CORRIDOR_MARGIN  # m, narrower gaps are closed to the robot
-HUMAN_ARM = arm.ArmLengths(0.18, 0.24)  # typical lengths, for the planner's arm estimates
 
 
 @dataclasses.dataclass(frozen=True)
@@ -308,18 +307,10 @@ def plan_waypoints(result, scene: RobotScene) -> list[Waypoint]:
 
 def hlp(problem: Problem, models: Models, quirks: Quirks) -> Initial:
     """HLP's initialisation: the trained planner's plan (gaps narrower than the robot's hand
-    closed), its keypoints as waypoints (`plan_waypoints`)."""
+    closed; a typical arm of the dataset stands in for a person's), its keypoints as
+    waypoints (`plan_waypoints`)."""
     t0 = time.perf_counter()
     scene = to_planner(problem.scene)
-    start = scene.start
-    # A typical right arm of the dataset, relative to the start [m].
-    offsets = {
-        "neck": (-0.14, -0.32),
-        "shoulder": (0.14, -0.32),
-        "elbow": (0.10, -0.19),
-        "hand": (0.0, 0.0),
-    }
-    joints = {name: start + np.array(offset) for name, offset in offsets.items()}
-    config = arm.configuration(joints["hand"], joints["elbow"], joints["shoulder"], joints["neck"])
-    result = plan(scene, models, HUMAN_ARM, config, joints, quirks, min_gap_width=MIN_GAP)
+    lengths, config, joints = arm.typical_start_state(scene.start)
+    result = plan(scene, models, lengths, config, joints, quirks, min_gap_width=MIN_GAP)
     return sequence(problem, plan_waypoints(result, problem.scene), t0)

@@ -22,11 +22,12 @@ import dataclasses
 
 import numpy as np
 
+from pipeline.dataset import OBSTACLE_HEIGHT
 from pipeline.deploy import corridor as corridor_geometry
 from pipeline.params import CONDITIONS
 
 ROBOT_SCALE = 1.25  # robot hand width / human hand width (10.5 cm / ~8.5 cm)
-OBJECT_HEIGHT = 0.12  # m, as in the VR trials
+OBJECT_HEIGHT = OBSTACLE_HEIGHT  # m, as in the VR trials
 OBSTACLE_FRICTION = 0.3  # sliding, the lineage's scenes (sto-notes.md)
 OBSTACLE_MASS = (0.5, 1.0)  # kg, drawn per obstacle (the lineage: 1 kg)
 TARGET_RADIUS, TARGET_HEIGHT = 0.031, 0.106  # m, the VR can (0.025 x 0.085) x ROBOT_SCALE

@@ -36,15 +36,8 @@ def human_of(row: dict, scene) -> M.Human:
 def start_state(inp, row: dict):
     """Arm lengths, start configuration and start joints of a demo (§8 inputs)."""
     lengths = arm.ArmLengths(row["l_se"], row["l_eh"])
-    neck = arm.neck(inp.shoulder, inp.elbow)
-    config = arm.configuration(inp.hand[0], inp.elbow[0], inp.shoulder[0], neck[0])
-    joints = {
-        "neck": neck[0],
-        "shoulder": inp.shoulder[0],
-        "elbow": inp.elbow[0],
-        "hand": inp.scene.start,
-    }
-    return lengths, config, joints
+    _, config, joints = arm.start_state(inp.hand[0], inp.shoulder[0], inp.elbow[0], lengths)
+    return lengths, config, {**joints, "hand": inp.scene.start}
 
 
 def segmented_demos(ingest_dir, seg_dir, mode: str, participant: str, limit: int | None = None):

@@ -22,6 +22,7 @@ import pyarrow.parquet as pq
 
 from pipeline import ingested, parallel, schemas
 from pipeline.atomic import atomic_dir, atomic_file
+from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import evaluate_fold
@@ -102,7 +103,7 @@ def human_ceiling(demos: pd.DataFrame, trials: pd.DataFrame) -> dict:
     pair_scores, vote_scores = [], []
     for people in choices.values():
         for a, b in itertools.permutations(people, 2):
-            pair_scores.append(_agree(people[a], people[b]))
+            pair_scores.append(metric.agreement(people[a], people[b]))
         for a in people:
             others = [c for p, c in people.items() if p != a]
             if not others:
@@ -112,21 +113,13 @@ def human_ceiling(demos: pd.DataFrame, trials: pd.DataFrame) -> dict:
                 kind = Counter(c[k][0] for c in others).most_common(1)[0][0]
                 element = Counter(c[k][1] for c in others if c[k][0] == kind).most_common(1)[0][0]
                 vote.append((kind, element))
-            vote_scores.append(_agree(people[a], tuple(vote)))
+            vote_scores.append(metric.agreement(people[a], tuple(vote)))
     return {
         "scenes": len(choices),
         "pairs": len(pair_scores),
         "pairwise_s_hlp": float(np.mean(pair_scores)) if pair_scores else None,
         "majority_vote_s_hlp": float(np.mean(vote_scores)) if vote_scores else None,
     }
-
-
-def _agree(human, other) -> float:
-    total = 0.0
-    for (hk, he), (ok, oe) in zip(human, other, strict=True):
-        dn = int(hk == ok)
-        total += dn * (dn + int(dn and he == oe))
-    return total / 4
 
 
 def run(

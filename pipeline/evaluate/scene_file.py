@@ -50,9 +50,7 @@ def read_scene(path: str | Path) -> tuple[ts.Scene, arm.ArmLengths, np.ndarray, 
     except (TypeError, ValueError) as exc:
         raise HlpError(f"{path}: {exc}") from None
     lengths = arm.ArmLengths(float(a["l_se"]), float(a["l_eh"]))
-    neck = np.array([shoulder[0] - np.linalg.norm(shoulder - elbow), shoulder[1]])
-    joints = {"neck": neck, "shoulder": shoulder, "elbow": elbow, "hand": scene.start}
-    config = arm.configuration(scene.start, elbow, shoulder, neck)
+    _, config, joints = arm.start_state(scene.start, shoulder, elbow, lengths)
     return scene, lengths, config, joints
 
 

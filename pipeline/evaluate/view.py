@@ -15,6 +15,7 @@ from pipeline import rerun_io
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
+from pipeline.dataset import display_name
 from pipeline.evaluate.planning import human_of, segmented_demos, start_state
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.splits import fold_participants
@@ -65,7 +66,7 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
                 PlanView(
                     name=f"{p}_T{demo.trial:03d}",
                     obstacles_c=scene.obstacles_c,
-                    obstacle_labels=[n.removeprefix("FailOnTouchObstacle") for n in scene.names],
+                    obstacle_labels=[display_name(n) for n in scene.names],
                     gaps_bl=scene.gaps_bl,
                     target_c=scene.target_c,
                     hand_path=demo.inp.hand[: row["goal"] + 1],

@@ -22,11 +22,9 @@ from pipeline.core import examples as ex
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.segmentation import Rejected, segment_trial
-from pipeline.dataset import TRIAL_DIR_RE
+from pipeline.dataset import OBSTACLE_HEIGHT, TRIAL_DIR_RE, display_name
 from pipeline.demos import demo_trials, participant_demos
 from pipeline.errors import HlpError
-
-OBSTACLE_HEIGHT = 0.12  # m
 
 
 def parse_trial(text: str) -> int:
@@ -112,7 +110,7 @@ def _overlay(demo, seg, labels: dict[str, str], tracks) -> DemoOverlay:
     }
     keypoints = []
     for k in seg.keypoints:
-        element = k.element.removeprefix("FailOnTouchObstacle")
+        element = display_name(k.element)
         label = names[k.kind] + (element if k.kind in ("gap", "approach", "end_of_move") else "")
         keypoints.append(
             (f"{label} ({k.direction})" if k.kind != "start" else label, hand[k.sample], k.sample)
@@ -122,7 +120,7 @@ def _overlay(demo, seg, labels: dict[str, str], tracks) -> DemoOverlay:
         if seg.interaction[r - 1]:
             name = next(m for m in seg.moved if (scene.names.index(m) < 3) == (r == 1))
             lines.append(
-                f"- **row {r}**: moved {name.removeprefix('FailOnTouchObstacle')}"
+                f"- **row {r}**: moved {display_name(name)}"
                 f" to {labels[name]} (motion in samples {seg.periods[name]})"
             )
         else:
