@@ -1,20 +1,27 @@
-"""The `hlp` command: one subcommand per stage. Parses, loads params, calls the stage."""
+"""The `hlp` command: one subcommand per stage. Parses, loads params, calls the stage.
+
+A user's mistake (a bad argument, params key, input file or output folder) ends with one
+line naming what is wrong and exit status 2; Ctrl-C with 130, SIGTERM with 143, the stage's
+worker processes stopped first.
+"""
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import signal
 import sys
 import time
 
 from pipeline.errors import HlpError
-from pipeline.params import DeployParams, IngestParams, SegmentParams, TrainParams, load_section
+from pipeline.params import DeployParams, IngestParams, SegmentParams, TrainParams, read
 
 
 def _ingest(args: argparse.Namespace) -> int:
     from pipeline.ingest.run import run
 
-    params = IngestParams.from_dict(_with_workers("ingest", args))
+    params = read(IngestParams, args.params, _workers(args))
     t0 = time.perf_counter()
     report = run(params, args.source, args.out, rrd_path=args.rrd, quiet=args.quiet)
     elapsed = time.perf_counter() - t0
@@ -32,7 +39,7 @@ def _ingest(args: argparse.Namespace) -> int:
 def _segment(args: argparse.Namespace) -> int:
     from pipeline.segment.run import run
 
-    params = SegmentParams.from_dict(_with_workers("segment", args))
+    params = read(SegmentParams, args.params, _workers(args))
     t0 = time.perf_counter()
     report = run(params, args.inp, args.out, quiet=args.quiet)
     if args.rrd:
@@ -49,18 +56,16 @@ def _segment(args: argparse.Namespace) -> int:
     return 0
 
 
-def _with_workers(section: str, args: argparse.Namespace) -> dict:
-    values = load_section(args.params, section)
-    if getattr(args, "workers", None) is not None:
-        values = {**values, "workers": args.workers}
-    return values
+def _workers(args: argparse.Namespace) -> dict:
+    """The --workers override, if given."""
+    return {} if getattr(args, "workers", None) is None else {"workers": args.workers}
 
 
 def _train(args: argparse.Namespace) -> int:
     from pipeline.train.run import run
 
-    params = TrainParams.from_dict(_with_workers("train", args))
-    modes = SegmentParams.from_dict(load_section(args.params, "segment")).modes
+    params = read(TrainParams, args.params, _workers(args))
+    modes = read(SegmentParams, args.params).modes
     t0 = time.perf_counter()
     report = run(params, args.inp, args.out, modes, quiet=args.quiet)
     if args.rrd:
@@ -82,8 +87,8 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from pipeline.evaluate.run import run
 
-    modes = SegmentParams.from_dict(load_section(args.params, "segment")).modes
-    workers = TrainParams.from_dict(_with_workers("train", args)).workers
+    modes = read(SegmentParams, args.params).modes
+    workers = read(TrainParams, args.params, _workers(args)).workers
     t0 = time.perf_counter()
     report = run(
         args.ingest,
@@ -113,14 +118,12 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _deploy(args: argparse.Namespace) -> int:
     from pipeline.deploy.run import run
 
-    values = load_section(args.params, "deploy")
+    overrides = _workers(args)
     if args.scenes is not None:
-        values["scenes"] = args.scenes
+        overrides["scenes"] = args.scenes
     if args.conditions:
-        values["conditions"] = args.conditions
-    if args.workers is not None:
-        values["workers"] = args.workers
-    params = DeployParams.from_dict(values)
+        overrides["conditions"] = tuple(args.conditions)
+    params = read(DeployParams, args.params, overrides)
     report = run(
         args.models,
         args.out,
@@ -153,7 +156,9 @@ def _deploy(args: argparse.Namespace) -> int:
 def _plan(args: argparse.Namespace) -> int:
     from pipeline.evaluate.scene_file import plan_scene_file
 
-    print(json.dumps(plan_scene_file(args.scene, args.models, args.mode), indent=2))
+    print(
+        json.dumps(plan_scene_file(args.scene, args.models, args.mode), indent=2, allow_nan=False)
+    )
     return 0
 
 
@@ -174,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="hlp", description="Human-like planning pipeline (Hasan et al., ICRA 2020)."
     )
     sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser = functools.partial(  # every subcommand's --help shows the defaults
+        sub.add_parser, formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
 
     p = sub.add_parser("ingest", help="raw VR dataset (zip or folder) -> validated tables")
     p.add_argument("--source", required=True, help="dataset zip or unpacked folder")
@@ -245,9 +253,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)  # SystemExit unwinds the pools
     try:
         return args.func(args)
     except HlpError as exc:
@@ -256,7 +269,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"hlp {args.command}: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    except SystemExit as exc:
+        if exc.code == 128 + signal.SIGTERM:
+            print(f"hlp {args.command}: terminated", file=sys.stderr)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)

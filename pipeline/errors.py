@@ -20,3 +20,7 @@ class ParamsError(HlpError):
 
 class SchemaError(HlpError):
     """A table does not match its declared schema; the message lists every problem."""
+
+
+class OutputError(HlpError):
+    """An output folder cannot be used: it holds other data, an input, or is not writable."""

@@ -1,72 +1,94 @@
-"""Typed, frozen parameters per stage, mirroring the sections of params.yaml.
+"""Typed, frozen parameters per stage, mirroring the sections of params.yaml (pydantic).
 
-Each dataclass validates itself on construction and `from_dict` rejects unknown keys, so a
-typo in params.yaml fails loudly with the valid choices.
+Every key is checked for its type and range when a section is read; an unknown key, a
+wrong type (a string for a number, a float for an integer, a bool for either) or a value
+out of range is a ParamsError naming the file, the section, the key, what was expected and
+what was found. A params file that does not exist is an error, never silent defaults.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import re
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, ClassVar, Literal
 
 import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    field_validator,
+)
 
 from pipeline.errors import ParamsError
 
-T = TypeVar("T")
 _TRIAL_REF = re.compile(r"^sub_\d{2}/T\d{3}$")
+MODES = ("reference", "corrected")
+CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
+METHODS = ("hlp", "sto", "line")
+
+Count = Annotated[StrictInt, Field(ge=1)]
+NonNegative = Annotated[StrictInt, Field(ge=0)]
+Workers = Annotated[StrictInt, Field(ge=1, le=256)]
+TrialRef = Annotated[StrictStr, Field(pattern=_TRIAL_REF.pattern)]
+Mode = Literal["reference", "corrected"]
 
 
-def _from_dict(cls: type[T], section: str, values: dict[str, Any] | None) -> T:
-    values = dict(values or {})
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - names)
-    if unknown:
-        raise ParamsError(
-            f"params '{section}': unknown key(s) {unknown}; valid keys: {sorted(names)}"
-        )
-    for f in dataclasses.fields(cls):
-        if f.name in values and isinstance(values[f.name], list):
-            values[f.name] = tuple(values[f.name])
-    return cls(**values)
+class _Section(BaseModel):
+    """A params.yaml section: frozen, unknown keys refused."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    section: ClassVar[str] = ""
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None, source: str = "params"):
+        """The section from a mapping (a params.yaml section), or ParamsError."""
+        try:
+            return cls.model_validate(dict(values or {}))
+        except ValidationError as exc:
+            raise ParamsError(_message(cls, exc, source)) from None
 
 
-@dataclasses.dataclass(frozen=True)
-class IngestParams:
+def _message(cls: type[_Section], exc: ValidationError, source: str) -> str:
+    section = cls.section
+    problems = []
+    for err in exc.errors():
+        key = ".".join(str(p) for p in err["loc"])
+        if err["type"] == "extra_forbidden":
+            valid = sorted(cls.model_fields)
+            problems.append(f"unknown key '{key}'; valid keys: {valid}")
+        else:
+            problems.append(f"{key}: {err['msg'].lower()}, got {err.get('input')!r}")
+    return f"{source}: section '{section}': " + "; ".join(problems)
+
+
+class IngestParams(_Section):
     """Section `ingest` of params.yaml.
 
     Attributes:
         workers: worker processes (participants are parsed in parallel).
         rerun_trials: trials ('sub_01/T025') drawn in logs/ingest.rrd.
         mcap_compression: 'zstd' or '' (none) for the MCAP chunks.
-        mcap_zstd_level: zstd level for the MCAP chunks.
+        mcap_zstd_level: zstd level for the MCAP chunks (1-22).
     """
 
-    workers: int = 2
-    rerun_trials: tuple[str, ...] = ("sub_01/T025", "sub_01/T012", "sub_02/T011", "sub_03/T004")
-    mcap_compression: str = "zstd"
-    mcap_zstd_level: int = 1
-
-    def __post_init__(self):
-        if not isinstance(self.workers, int) or self.workers < 1:
-            raise ParamsError(f"ingest.workers must be an integer >= 1, got {self.workers!r}")
-        bad = [t for t in self.rerun_trials if not _TRIAL_REF.match(str(t))]
-        if bad:
-            raise ParamsError(f"ingest.rerun_trials: {bad} are not of the form 'sub_01/T025'")
-        if self.mcap_compression not in ("zstd", ""):
-            raise ParamsError(
-                f"ingest.mcap_compression must be 'zstd' or '', got {self.mcap_compression!r}"
-            )
-
-    @classmethod
-    def from_dict(cls, values: dict[str, Any] | None) -> IngestParams:
-        return _from_dict(cls, "ingest", values)
+    section: ClassVar[str] = "ingest"
+    workers: Workers = 2
+    rerun_trials: tuple[TrialRef, ...] = (
+        "sub_01/T025",
+        "sub_01/T012",
+        "sub_02/T011",
+        "sub_03/T004",
+    )
+    mcap_compression: Literal["zstd", ""] = "zstd"
+    mcap_zstd_level: Annotated[StrictInt, Field(ge=1, le=22)] = 1
 
 
-@dataclasses.dataclass(frozen=True)
-class SegmentParams:
+class SegmentParams(_Section):
     """Section `segment` of params.yaml.
 
     Attributes:
@@ -77,32 +99,22 @@ class SegmentParams:
         rerun_mode: the mode drawn in logs/segment.rrd.
     """
 
-    modes: tuple[str, ...] = ("reference", "corrected")
-    workers: int = 2
-    rerun_demos: tuple[str, ...] = ("sub_01/T025", "sub_01/T012", "sub_01/T011", "sub_02/T020")
-    rerun_mode: str = "reference"
+    section: ClassVar[str] = "segment"
+    modes: Annotated[tuple[Mode, ...], Field(min_length=1)] = MODES
+    workers: Workers = 2
+    rerun_demos: tuple[TrialRef, ...] = ("sub_01/T025", "sub_01/T012", "sub_01/T011", "sub_02/T020")
+    rerun_mode: Mode = "reference"
 
-    def __post_init__(self):
-        from pipeline.core.modes import MODES
-
-        bad = [m for m in self.modes if m not in MODES]
-        if bad or not self.modes:
-            raise ParamsError(f"segment.modes: {bad or 'empty'}; valid: {sorted(MODES)}")
-        if not isinstance(self.workers, int) or self.workers < 1:
-            raise ParamsError(f"segment.workers must be an integer >= 1, got {self.workers!r}")
-        bad = [t for t in self.rerun_demos if not _TRIAL_REF.match(str(t))]
-        if bad:
-            raise ParamsError(f"segment.rerun_demos: {bad} are not of the form 'sub_01/T025'")
-        if self.rerun_mode not in self.modes:
-            raise ParamsError(f"segment.rerun_mode {self.rerun_mode!r} is not in {self.modes}")
-
+    @field_validator("rerun_mode")
     @classmethod
-    def from_dict(cls, values: dict[str, Any] | None) -> SegmentParams:
-        return _from_dict(cls, "segment", values)
+    def _drawn_mode_is_run(cls, value, info):
+        modes = info.data.get("modes", MODES)
+        if value not in modes:
+            raise ValueError(f"must be one of the modes run {list(modes)}")
+        return value
 
 
-@dataclasses.dataclass(frozen=True)
-class TrainParams:
+class TrainParams(_Section):
     """Section `train` of params.yaml.
 
     Attributes:
@@ -118,36 +130,18 @@ class TrainParams:
         workers: worker processes (mode x fold jobs in parallel).
     """
 
-    protocol: str = "paper"
-    folds: int = 5
-    train_participants: int = 19
-    seed: int = 1
-    mc_splits: int = 5
-    path_max_rows: int | None = 20000
-    gp_active_set: int = 1000
-    workers: int = 2
-
-    def __post_init__(self):
-        if self.protocol not in ("paper", "groupkfold"):
-            raise ParamsError(f"train.protocol {self.protocol!r}; valid: ['groupkfold', 'paper']")
-        for name in ("folds", "train_participants", "mc_splits", "gp_active_set", "workers"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ParamsError(f"train.{name} must be an integer >= 1, got {value!r}")
-        if self.path_max_rows is not None and self.path_max_rows < 100:
-            raise ParamsError("train.path_max_rows must be null or at least 100")
-
-    @classmethod
-    def from_dict(cls, values: dict[str, Any] | None) -> TrainParams:
-        return _from_dict(cls, "train", values)
+    section: ClassVar[str] = "train"
+    protocol: Literal["paper", "groupkfold"] = "paper"
+    folds: Count = 5
+    train_participants: Count = 19
+    seed: NonNegative = 1
+    mc_splits: Count = 5
+    path_max_rows: Annotated[StrictInt, Field(ge=100)] | None = 20000
+    gp_active_set: Count = 1000
+    workers: Workers = 2
 
 
-CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
-METHODS = ("hlp", "sto", "line")
-
-
-@dataclasses.dataclass(frozen=True)
-class DeployParams:
+class DeployParams(_Section):
     """Section `deploy` of params.yaml.
 
     Attributes:
@@ -166,67 +160,49 @@ class DeployParams:
             checks.
     """
 
-    conditions: tuple[str, ...] = CONDITIONS
-    scenes: int = 6
-    seed: int = 7
-    mode: str = "corrected"
-    fold: int = 0
-    methods: tuple[str, ...] = METHODS
-    samples: int = 16
-    iterations: int = 40
-    patience: int = 15
-    time_limit: float = 180.0
-    noise: float = 0.3
-    update: str = "greedy"
-    workers: int = 2
-    threads: int = 1
-    ray_address: str | None = None
-    rerun_scenes: int = 2
-    power_scenes: int = 20
+    section: ClassVar[str] = "deploy"
+    conditions: Annotated[
+        tuple[Literal[CONDITIONS], ...], Field(min_length=1)  # type: ignore[valid-type]
+    ] = CONDITIONS
+    scenes: Count = 6
+    seed: NonNegative = 7
+    mode: Mode = "corrected"
+    fold: NonNegative = 0
+    methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)] = METHODS  # type: ignore[valid-type]
+    samples: Count = 16
+    iterations: Count = 40
+    patience: Count = 15
+    time_limit: Annotated[StrictFloat, Field(gt=0)] = 180.0
+    noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
+    update: Literal["greedy", "softmax"] = "greedy"
+    workers: Annotated[StrictInt, Field(ge=0, le=4096)] = 2
+    threads: Annotated[StrictInt, Field(ge=1, le=64)] = 1
+    ray_address: StrictStr | None = None
+    rerun_scenes: NonNegative = 2
+    power_scenes: NonNegative = 20
 
-    def __post_init__(self):
-        for name in ("conditions", "methods"):
-            object.__setattr__(self, name, tuple(getattr(self, name)))
-        for name, valid in (("conditions", CONDITIONS), ("methods", METHODS)):
-            values = getattr(self, name)
-            unknown = sorted(set(values) - set(valid))
-            if unknown or not values:
-                raise ParamsError(f"deploy.{name} {unknown or '[]'}; valid: {list(valid)}")
-        if self.mode not in ("reference", "corrected"):
-            raise ParamsError(f"deploy.mode {self.mode!r}; valid: ['corrected', 'reference']")
-        if self.update not in ("greedy", "softmax"):
-            raise ParamsError(f"deploy.update {self.update!r}; valid: ['greedy', 'softmax']")
-        for name in ("scenes", "samples", "iterations", "patience", "threads"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ParamsError(f"deploy.{name} must be an integer >= 1, got {value!r}")
-        for name in ("fold", "rerun_scenes", "power_scenes", "seed", "workers"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                raise ParamsError(f"deploy.{name} must be an integer >= 0, got {value!r}")
-        for name in ("time_limit", "noise"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ParamsError(f"deploy.{name} must be a number, got {value!r}")
-        if not (self.time_limit > 0 and 0 < self.noise <= 1):
-            raise ParamsError("deploy.time_limit must be > 0 and deploy.noise in (0, 1]")
-        if self.ray_address is not None and not isinstance(self.ray_address, str):
-            raise ParamsError(
-                f"deploy.ray_address must be a string or null, got {self.ray_address!r}"
-            )
 
-    @classmethod
-    def from_dict(cls, values: dict[str, Any] | None) -> DeployParams:
-        return _from_dict(cls, "deploy", values)
+class DataParams(_Section):
+    """Section `data` of params.yaml: the dataset source (a zip or a folder)."""
+
+    section: ClassVar[str] = "data"
+    source: StrictStr | None = None
 
 
 def load_section(path: str | Path, section: str) -> dict[str, Any]:
-    """Read one section of a params.yaml file ({} when the file or section is absent)."""
+    """Read one section of a params.yaml file ({} when the file has no such section);
+    ParamsError when the file does not exist or is not a YAML mapping of sections."""
     path = Path(path)
-    if not path.exists():
-        return {}
+    if path.is_dir():
+        raise ParamsError(f"params file {path} is a directory, expected a YAML file")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ParamsError(f"params file {path} does not exist (give --params FILE)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParamsError(f"params file {path} cannot be read: {exc}") from None
+    try:
+        data = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:
         raise ParamsError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(data, dict):
@@ -235,3 +211,10 @@ def load_section(path: str | Path, section: str) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise ParamsError(f"{path}: section '{section}' must be a mapping")
     return value
+
+
+def read(cls: type[_Section], path: str | Path, overrides: dict[str, Any] | None = None):
+    """A stage's params from its section of `path`, with command-line `overrides`."""
+    section = cls.section
+    values = {**load_section(path, section), **{k: v for k, v in (overrides or {}).items()}}
+    return cls.from_dict(values, source=str(path))

@@ -218,4 +218,4 @@ def test_bad_params_key_exits_with_one_line(small_tree, tmp_path, capsys):
         ]
     )
     assert code == 2
-    assert "unknown key(s) ['wrokers']" in capsys.readouterr().err
+    assert "unknown key 'wrokers'; valid keys:" in capsys.readouterr().err

@@ -107,10 +107,10 @@ def test_plan_command_prints_a_plan(sample_models, tmp_path, capsys):
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["train", "--in", "nowhere", "--out", "x"], "has no reference examples"),
-        (["evaluate", "--models", "nowhere"], "holds no splits.parquet"),
+        (["train", "--in", "nowhere", "--out", "{tmp}/x"], "has no reference examples"),
+        (["evaluate", "--models", "nowhere", "--out", "{tmp}/e"], "holds no splits.parquet"),
     ],
 )
 def test_missing_inputs_exit_with_one_line(tmp_path, capsys, args, words):
-    assert main(args) == 2
+    assert main([a.format(tmp=tmp_path) for a in args]) == 2
     assert words in capsys.readouterr().err

@@ -18,7 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline import parallel, schemas
-from pipeline.atomic import atomic_dir, atomic_file
+from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.deploy import cache, power, report, world
 from pipeline.deploy.scenes import RobotScene, make_scene
 from pipeline.deploy.tasks import Task, run_task
@@ -155,6 +155,7 @@ def power_checks(params: DeployParams, line_rows: pd.DataFrame) -> dict:
     return out
 
 
+@claims("deploy", out="out_dir", inputs=("models_dir",))
 def run(
     models_dir: str | Path,
     out_dir: str | Path,
@@ -176,11 +177,7 @@ def run(
     table, comparison = report.summarise(df)
     checks = power_checks(params, df[df["method"] == "line"])
     result = {
-        "params": {
-            **vars(params),
-            "conditions": list(params.conditions),
-            "methods": list(params.methods),
-        },
+        "params": params.model_dump(mode="json"),
         "models": str(fold),
         "definitions": DEFINITIONS,
         "table": table,
@@ -191,7 +188,7 @@ def run(
         "seconds": time.perf_counter() - t0,
     }
     out_dir, reports_dir = Path(out_dir), Path(reports_dir)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "deploy") as tmp:
         table_pa = pa.Table.from_pandas(df, schema=schemas.DEPLOY_RESULTS, preserve_index=False)
         schemas.validate(table_pa, schemas.DEPLOY_RESULTS, "deploy results")
         pq.write_table(table_pa, tmp / "results.parquet")

@@ -21,7 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline import ingested, parallel, schemas
-from pipeline.atomic import atomic_dir, atomic_file
+from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
@@ -122,6 +122,7 @@ def human_ceiling(demos: pd.DataFrame, trials: pd.DataFrame) -> dict:
     }
 
 
+@claims("evaluate", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))
 def run(
     ingest_dir,
     seg_dir,
@@ -187,7 +188,7 @@ def run(
             else "per fold",
             "all_test_trials": aggregate(df[df["mode"] == mode]),
         }
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "evaluate") as tmp:
         pq.write_table(table, tmp / "trials.parquet")
     reports_dir = Path(reports_dir)
     reports_dir.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline import parallel, schemas
-from pipeline.atomic import atomic_dir
+from pipeline.atomic import atomic_dir, claims
 from pipeline.dataset import PARTICIPANT_RE
 from pipeline.errors import SourceError
 from pipeline.ingest.faults import CODES
@@ -30,6 +30,7 @@ from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
 from pipeline.params import IngestParams
 
 
+@claims("ingest", out="out_dir", inputs=("source_path",))
 def run(
     params: IngestParams,
     source_path: str | os.PathLike,
@@ -59,7 +60,7 @@ def run(
         raise SourceError(f"source '{source_path}' holds no participant folders (sub_XX/)")
 
     out_dir = Path(out_dir)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "ingest") as tmp:
         results = _run_workers(params, spec, todo, participants, sizes, tmp, quiet)
         trials = _trials_table(results)
         pq.write_table(trials, tmp / "trials.parquet")

@@ -19,7 +19,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pipeline import parallel, schemas
-from pipeline.atomic import atomic_dir
+from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
 from pipeline.demos import demo_trials, participant_demos
 from pipeline.params import SegmentParams
@@ -46,6 +46,7 @@ def segment_participant(
     return out
 
 
+@claims("segment", out="out_dir", inputs=("ingest_dir",))
 def run(
     params: SegmentParams,
     ingest_dir: str | os.PathLike,
@@ -69,7 +70,7 @@ def run(
     )
     results: dict[str, dict] = {job[1]: result for job, result in done}
     report = {"demos": len(demos), "modes": {}}
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "segment") as tmp:
         for mode in params.modes:
             (tmp / mode).mkdir()
             tables = {}

@@ -19,7 +19,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from pipeline import parallel
-from pipeline.atomic import atomic_dir
+from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import MODES, quirks
 from pipeline.errors import SourceError
 from pipeline.params import TrainParams
@@ -101,6 +101,7 @@ def train_fold(
     return summary
 
 
+@claims("train", out="out_dir", inputs=("seg_dir",))
 def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bool = False):
     """Write the splits, train every (mode, fold); return the report."""
     seg_dir = Path(seg_dir)
@@ -123,7 +124,7 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
     )
     jobs = [(mode, k) for mode in modes for k in range(params.folds)]
     report: dict = {"protocol": params.protocol, "folds": params.folds, "modes": {}}
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "train") as tmp:
         pq.write_table(splits, tmp / "splits.parquet")
         args = [
             (str(seg_dir), str(tmp), m, k, fold_participants(splits, k, "train"), params)
