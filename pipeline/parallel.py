@@ -46,8 +46,17 @@ def progress(total: int, desc: str, quiet: bool, unit: str = "it") -> tqdm:
     )
 
 
-def _single_thread() -> None:
-    """Pool workers share the cores: one BLAS / OpenMP thread each."""
+def _worker_init() -> None:
+    """A pool worker dies with the stage that started it, even by SIGKILL (Linux's
+    PR_SET_PDEATHSIG), and uses one BLAS / OpenMP thread (workers share the cores)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the stage died before the call: nothing to work for
+            os._exit(1)
     os.environ["OMP_NUM_THREADS"] = "1"
     try:
         from threadpoolctl import threadpool_limits
@@ -97,7 +106,7 @@ def run_tasks(
 
 def _process_pool(fn, jobs, workers, shared, bar):
     ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_single_thread)
+    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
     try:
         futures = {pool.submit(fn, *job, **shared): job for job in jobs}
         for fut in cf.as_completed(futures):

@@ -18,6 +18,7 @@ DIAG_T = float(np.hypot(0.74, 0.60))  # 0.9526279, the table diagonal
 OBJECT_DEPTH = 0.05
 HAND_WIDTH = 0.05
 TARGET_SIZE = 0.05  # hard-coded target width and depth
+ROW_BREAK = 0.04  # m: obstacle depths further apart than this are in different rows
 # Virtual walls, BL format: the table extended outward by OBJECT_DEPTH (§1.3).
 WALLS_BL = {
     "top": np.array([-0.42, 0.25, 0.84, 0.05]),
@@ -158,6 +159,13 @@ def planning_scene(
         ys = np.sort(obstacles_c[:, 1])
         if len(ys) < 2 or np.diff(ys).max() <= 0:
             raise SceneError("the obstacles do not form two rows (give row depths)")
+        breaks = np.flatnonzero(np.diff(ys) > ROW_BREAK)
+        if len(breaks) > 1:
+            depths = [float(np.mean(c)) for c in np.split(ys, breaks + 1)]
+            raise SceneError(
+                f"the obstacles lie in {len(depths)} rows (depths "
+                f"{', '.join(f'{d:.3f}' for d in depths)} m); the planner plans two"
+            )
         cut = ys[int(np.argmax(np.diff(ys)))]
         obstacle_row = (obstacles_c[:, 1] > cut).astype(int)
         row_y = np.array([obstacles_c[obstacle_row == r, 1].mean() for r in (0, 1)])

@@ -41,7 +41,7 @@ def sto_params(settings: dict, threads: int) -> sto.StoParams:
     return sto.StoParams(threads=threads, **{k: v for k, v in settings.items() if k in names})
 
 
-def _models(blob: dict[str, bytes], fingerprint: str):
+def _models(blob: dict[str, bytes], fingerprint: str, mode: str):
     """The trained models from their files' bytes (sent to the worker once), loaded once per
     worker process."""
     if fingerprint not in _MODELS:
@@ -50,7 +50,7 @@ def _models(blob: dict[str, bytes], fingerprint: str):
         folder = Path(tempfile.mkdtemp(prefix="hlp-models-"))
         for name, data in blob.items():
             (folder / name).write_bytes(data)
-        _MODELS[fingerprint] = TrainedModels(folder)
+        _MODELS[fingerprint] = TrainedModels(folder, mode)
     return _MODELS[fingerprint]
 
 
@@ -59,7 +59,7 @@ def run_task(task: Task, settings: dict, models: dict | None = None, threads: in
     scene = RobotScene.from_dict(task.scene)
     problem, start = init.start_problem(scene)
     if task.method == "hlp":
-        model = _models(models["files"], models["fingerprint"])
+        model = _models(models["files"], models["fingerprint"], settings["mode"])
         initial = init.hlp(problem, model, quirks(settings["mode"]))
     elif task.method in ("sto", "line"):
         initial = init.straight_line(problem)

@@ -63,7 +63,7 @@ def evaluate_fold(
 ) -> list[dict]:
     """Per-trial results of one mode and fold."""
     q = quirks(mode)
-    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}")
+    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
     keypoints = pq.read_table(Path(seg_dir) / mode / "keypoints.parquet")
     out = []
     for p in participants:

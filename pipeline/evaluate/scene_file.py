@@ -1,11 +1,29 @@
-"""`hlp plan scene.json`: the documented scene format (docs/scene-format.md) to a plan."""
+"""`hlp plan scene.json`: the documented scene format (docs/scene-format.md) to a plan.
+
+The file is validated at the boundary (pydantic): UTF-8 JSON without NaN or Infinity,
+known keys only (the valid ones are listed), finite numbers of the right types, positive
+sizes and arm lengths, ordered table edges, every object, the target and the start on the
+table. Every problem is an HlpError naming the file and the field (exit status 2).
+"""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    model_validator,
+)
 
 from pipeline.core import arm
 from pipeline.core import taskspace as ts
@@ -14,43 +32,149 @@ from pipeline.core.planner import Plan, plan
 from pipeline.errors import HlpError
 from pipeline.train.adapter import TrainedModels
 
-# A typical right-handed arm (means over the dataset's first samples), used when the scene
-# file gives none.
-DEFAULT_ARM = {"l_se": 0.18, "l_eh": 0.24, "shoulder": [0.14, -0.57], "elbow": [0.10, -0.44]}
+Number = Annotated[StrictFloat | StrictInt, Field(allow_inf_nan=False)]
+Positive = Annotated[StrictFloat | StrictInt, Field(gt=0, allow_inf_nan=False)]
+TABLE_FRONT = float(ts.TABLE_C[1] - ts.TABLE_C[3] / 2)  # -0.35: the table's near edge (z)
+TABLE_BACK = float(ts.TABLE_C[1] + ts.TABLE_C[3] / 2)  # +0.25
+START_REACH = 0.1  # m: the start may lie this far in front of the table's near edge
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Point(_Strict):
+    x: Number
+    z: Number
+
+
+class ObstacleField(Point):
+    name: StrictStr | None = None
+    width: Positive
+    depth: Positive
+
+
+class TableField(_Strict):
+    left: Number = ts.TABLE_LEFT
+    right: Number = ts.TABLE_RIGHT
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not self.left < self.right:
+            raise ValueError(f"left ({self.left}) must be less than right ({self.right})")
+        return self
+
+
+class ArmField(_Strict):
+    l_se: Positive = arm.TYPICAL_LENGTHS.l_se
+    l_eh: Positive = arm.TYPICAL_LENGTHS.l_eh
+    shoulder: tuple[Number, Number] = (0.14, -0.57)
+    elbow: tuple[Number, Number] = (0.10, -0.44)
+
+
+class SceneFile(_Strict):
+    """A planar scene file (docs/scene-format.md)."""
+
+    obstacles: list[ObstacleField]
+    target: Point
+    start: Point
+    rows: Annotated[list[Number], Field(min_length=2, max_length=2)] | None = None
+    table: TableField = TableField()
+    arm: ArmField = ArmField()
+
+    @model_validator(mode="after")
+    def _on_the_table(self):
+        left, right = self.table.left, self.table.right
+        for k, o in enumerate(self.obstacles):
+            if o.x - o.width / 2 < left or o.x + o.width / 2 > right:
+                raise ValueError(
+                    f"obstacles[{k}] spans x {o.x - o.width / 2:.3f}..{o.x + o.width / 2:.3f}, "
+                    f"off the table (x {left}..{right})"
+                )
+            if o.z - o.depth / 2 < TABLE_FRONT or o.z + o.depth / 2 > TABLE_BACK:
+                raise ValueError(
+                    f"obstacles[{k}] spans z {o.z - o.depth / 2:.3f}..{o.z + o.depth / 2:.3f}, "
+                    f"off the table (z {TABLE_FRONT}..{TABLE_BACK})"
+                )
+        if not (left <= self.target.x <= right and TABLE_FRONT <= self.target.z <= TABLE_BACK):
+            raise ValueError(f"target ({self.target.x}, {self.target.z}) is off the table")
+        if not (left <= self.start.x <= right) or not (
+            TABLE_FRONT - START_REACH <= self.start.z <= TABLE_BACK
+        ):
+            raise ValueError(f"start ({self.start.x}, {self.start.z}) is off the table")
+        names = [o.name for o in self.obstacles if o.name is not None]
+        if len(set(names)) < len(names):
+            raise ValueError(f"obstacle names repeat: {sorted(names)}")
+        return self
+
+
+def _reject_constant(token: str):
+    raise ValueError(f"{token} is not a JSON number")
+
+
+def _message(exc: ValidationError) -> str:
+    problems = []
+    for err in exc.errors():
+        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err["loc"])
+        where = where.lstrip(".") or "the scene"
+        if err["type"] == "extra_forbidden":
+            problems.append(f"unknown field '{where}'")
+        elif err["type"] == "missing":
+            problems.append(f"missing field '{where}'")
+        else:
+            shown = err.get("input")
+            got = "" if isinstance(shown, dict | list) else f", got {shown!r}"
+            problems.append(f"{where}: {err['msg'].removeprefix('Value error, ')}{got}")
+    fields = sorted(SceneFile.model_fields)
+    hint = f" (valid fields: {fields})" if any("unknown" in p for p in problems) else ""
+    return "; ".join(problems) + hint
+
+
+def load_scene_file(path: str | Path) -> SceneFile:
+    """The validated contents of a scene file; HlpError naming the file and field."""
+    path = Path(path)
+    if path.is_dir():
+        raise HlpError(f"scene file {path} is a folder, expected a JSON file")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise HlpError(f"scene file {path} does not exist") from None
+    except UnicodeDecodeError as exc:
+        raise HlpError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise HlpError(f"{path}: cannot be read ({exc.strerror})") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise HlpError(f"{path}: not JSON ({exc})") from None
+    except ValueError as exc:
+        raise HlpError(f"{path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise HlpError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    try:
+        return SceneFile.model_validate(data)
+    except ValidationError as exc:
+        raise HlpError(f"{path}: {_message(exc)}") from None
 
 
 def read_scene(path: str | Path) -> tuple[ts.Scene, arm.ArmLengths, np.ndarray, dict]:
-    """Parse a scene file; HlpError naming the field at fault."""
-    path = Path(path)
+    """A scene file as the planner's inputs: (scene, arm lengths, start configuration,
+    start joints)."""
+    f = load_scene_file(path)
     try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise HlpError(f"scene file {path} does not exist") from None
-    except json.JSONDecodeError as exc:
-        raise HlpError(f"{path}: not JSON ({exc})") from None
-    try:
-        obstacles = [[o["x"], o["z"], o["width"], o["depth"]] for o in data["obstacles"]]
-        names = [o.get("name", f"obstacle_{k}") for k, o in enumerate(data["obstacles"])]
-        target = (data["target"]["x"], data["target"]["z"])
-        start = (data["start"]["x"], data["start"]["z"])
-        table = data.get("table", {})
         scene = ts.planning_scene(
-            obstacles,
-            names,
-            target,
-            start,
-            data.get("rows"),
-            table.get("left", ts.TABLE_LEFT),
-            table.get("right", ts.TABLE_RIGHT),
+            [[o.x, o.z, o.width, o.depth] for o in f.obstacles],
+            [o.name or f"obstacle_{k}" for k, o in enumerate(f.obstacles)],
+            (f.target.x, f.target.z),
+            (f.start.x, f.start.z),
+            f.rows,
+            f.table.left,
+            f.table.right,
         )
-        a = {**DEFAULT_ARM, **data.get("arm", {})}
-        shoulder, elbow = np.array(a["shoulder"], float), np.array(a["elbow"], float)
-    except KeyError as exc:
-        raise HlpError(f"{path}: missing field {exc}") from None
-    except (TypeError, ValueError) as exc:
+    except ts.SceneError as exc:
         raise HlpError(f"{path}: {exc}") from None
-    lengths = arm.ArmLengths(float(a["l_se"]), float(a["l_eh"]))
-    _, config, joints = arm.start_state(scene.start, shoulder, elbow, lengths)
+    lengths = arm.ArmLengths(float(f.arm.l_se), float(f.arm.l_eh))
+    _, config, joints = arm.start_state(scene.start, f.arm.shoulder, f.arm.elbow, lengths)
     return scene, lengths, config, joints
 
 
@@ -78,14 +202,24 @@ def plan_to_dict(p: Plan) -> dict:
     }
 
 
+def _finite(value) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, dict):
+        return all(_finite(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return all(_finite(v) for v in value)
+    return True
+
+
 def plan_scene_file(path, models_dir, mode: str) -> dict:
-    scene, lengths, config, joints = read_scene(path)
+    """The plan of a scene file as a JSON-ready dict (finite numbers only)."""
     try:
         q = quirks(mode)
     except ValueError as exc:
         raise HlpError(str(exc)) from None
-    try:
-        result = plan(scene, TrainedModels(models_dir), lengths, config, joints, q)
-    except ts.SceneError as exc:
-        raise HlpError(f"{path}: {exc}") from None
-    return plan_to_dict(result)
+    scene, lengths, config, joints = read_scene(path)
+    result = plan_to_dict(plan(scene, TrainedModels(models_dir, mode), lengths, config, joints, q))
+    if not _finite(result):
+        raise HlpError(f"{path}: the plan holds a non-finite number (a degenerate scene?)")
+    return result

@@ -25,7 +25,7 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
     """The first `count` segmented demos of fold 0's test participants, planned in `mode`."""
     ingest_dir, seg_dir, models_dir = Path(ingest_dir), Path(seg_dir), Path(models_dir)
     splits = pq.read_table(models_dir / "splits.parquet")
-    models = TrainedModels(models_dir / mode / "fold_0")
+    models = TrainedModels(models_dir / mode / "fold_0", mode)
     q = quirks(mode)
     keypoints = pq.read_table(seg_dir / mode / "keypoints.parquet")
     views = []

@@ -7,20 +7,34 @@ from pathlib import Path
 import numpy as np
 import sklearn
 
+from pipeline.errors import HlpError
 from pipeline.train import learners as L
 from pipeline.train import store
 from pipeline.train.learners import MODELS
 
 
 class TrainedModels:
-    """Loads the six model files of a fold folder and answers the planner's questions."""
+    """Loads the six model files of a fold folder and answers the planner's questions.
 
-    def __init__(self, folder: str | Path):
+    Each file must hold the learner its name says, trained on the features the planner
+    computes (and in `mode`, if given): its card is checked before the model is loaded.
+    """
+
+    def __init__(self, folder: str | Path, mode: str | None = None):
         folder = Path(folder)
+        if not folder.is_dir():
+            raise HlpError(f"models folder {folder} does not exist; run `hlp train` first")
         self.folder = folder
-        self._m = {name: store.load(folder / f"{name}.skops") for name in MODELS}
+        self._m = {}
+        for name in MODELS:
+            path = folder / f"{name}.skops"
+            features = L.FEATURES["arm" if name.startswith("arm_") else name]
+            store.check_card(path, name, features, mode)
+            self._m[name] = store.load(path)
 
     def _binary(self, name: str, features: np.ndarray):
+        if len(features) == 0:  # a row without obstacles, a scene without gaps
+            return np.zeros(0, int), np.zeros(0)
         model = self._m[name]
         # The planner's inputs are finite by construction: skip the per-call input checks.
         with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):

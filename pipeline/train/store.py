@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 
 import numpy
@@ -43,16 +44,48 @@ def save(model, path: Path, card: dict) -> None:
 
 
 def load(path: Path):
-    """Load a .skops model, trusting only the types this project writes."""
+    """Load a .skops model, trusting only the types this project writes; HlpError for a
+    missing, truncated or foreign file."""
     path = Path(path)
-    if not path.exists():
+    if not path.is_file():
         raise HlpError(f"model file {path} does not exist; run `hlp train` first")
-    untrusted = sio.get_untrusted_types(file=path)
+    try:
+        untrusted = sio.get_untrusted_types(file=path)
+    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as exc:
+        raise HlpError(f"{path}: not a readable skops model file ({exc})") from None
     unknown = sorted(set(untrusted) - ALLOWED_TYPES)
     if unknown:
         raise HlpError(f"{path}: refusing to load unexpected types {unknown}")
-    return sio.load(path, trusted=untrusted)
+    try:
+        return sio.load(path, trusted=untrusted)
+    except Exception as exc:  # skops raises many types on a damaged file; name the file
+        raise HlpError(
+            f"{path}: the model cannot be loaded ({type(exc).__name__}: {exc})"
+        ) from None
 
 
 def card(path: Path) -> dict:
-    return json.loads(Path(path).with_suffix(".json").read_text())
+    """The JSON card beside a model file; HlpError if it is missing or not a card."""
+    path = Path(path).with_suffix(".json")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise HlpError(f"model card {path} does not exist; run `hlp train` first") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise HlpError(f"{path}: not a readable model card ({exc})") from None
+    if not isinstance(data, dict) or not {"learner", "mode", "features"} <= set(data):
+        raise HlpError(f"{path}: not a model card (needs learner, mode and features)")
+    return data
+
+
+def check_card(path: Path, learner: str, features, mode: str | None = None) -> dict:
+    """The card of `path`, refused (HlpError) unless it holds `learner`, trained in `mode`
+    (if given) on `features`."""
+    c = card(path)
+    if c["learner"] != learner:
+        raise HlpError(f"{path}: holds the {c['learner']!r} learner, expected {learner!r}")
+    if mode is not None and c["mode"] != mode:
+        raise HlpError(f"{path}: trained in {c['mode']!r} mode, expected {mode!r}")
+    if list(c["features"]) != list(features):
+        raise HlpError(f"{path}: trained on features {c['features']}, expected {list(features)}")
+    return c
