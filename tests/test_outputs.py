@@ -112,7 +112,7 @@ def test_a_killed_stage_leaves_no_workers_and_no_output(sample_zip, tmp_path, si
     workers = _workers_of(proc)
     proc.send_signal(sig)
     proc.wait(timeout=30)
-    gone, alive = psutil.wait_procs(workers, timeout=10)
+    _, alive = psutil.wait_procs(workers, timeout=10)
     assert not alive, [p.cmdline() for p in alive]
     if sig == signal.SIGTERM:
         assert proc.returncode == 128 + signal.SIGTERM
