@@ -1,137 +1,206 @@
+# The pipeline. Each stage lists every project file its command imports (tests/test_dvc_deps.py
+# checks it), so an edit to any of them re-runs the stage. Progress bars go to stderr.
 stages:
   ingest:
-    cmd: hlp ingest --source ${data.source} --out data/ingested --rrd logs/ingest.rrd --quiet
+    cmd: hlp ingest --source ${data.source} --out data/ingested --rrd logs/ingest.rrd
     deps:
-      - ${data.source}
-      - pipeline/ingest
-      - pipeline/dataset.py
-      - pipeline/schemas.py
-      - pipeline/mcap_io.py
-      - pipeline/rerun_io.py
-      - pipeline/params.py
-      - pipeline/atomic.py
+    - ${data.source}
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/dataset.py
+    - pipeline/errors.py
+    - pipeline/ingest
+    - pipeline/ingested.py
+    - pipeline/mcap_io.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/rerun_io.py
+    - pipeline/schemas.py
     params:
-      - data.source
-      - ingest
+    - data.source
+    - ingest
     outs:
-      - data/ingested/trials.parquet
-      - data/ingested/frames
-      - data/ingested/objects.parquet
-      - data/ingested/interactions.parquet
-      - data/ingested/mcap
-      - logs/ingest.rrd
+    - data/ingested/trials.parquet
+    - data/ingested/frames
+    - data/ingested/objects.parquet
+    - data/ingested/interactions.parquet
+    - data/ingested/mcap
+    - logs/ingest.rrd
     metrics:
-      - data/ingested/report.json:
-          cache: false
+    - data/ingested/report.json:
+        cache: false
   segment:
-    cmd: hlp segment --in data/ingested --out data/segmented --rrd logs/segment.rrd --quiet
+    cmd: hlp segment --in data/ingested --out data/segmented --rrd logs/segment.rrd
     deps:
-      - data/ingested/trials.parquet
-      - data/ingested/frames
-      - data/ingested/objects.parquet
-      - data/ingested/interactions.parquet
-      - pipeline/core
-      - pipeline/segment
-      - pipeline/schemas.py
-      - pipeline/rerun_io.py
-      - pipeline/params.py
+    - data/ingested/trials.parquet
+    - data/ingested/frames
+    - data/ingested/objects.parquet
+    - data/ingested/interactions.parquet
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/arm.py
+    - pipeline/core/examples.py
+    - pipeline/core/geometry.py
+    - pipeline/core/modes.py
+    - pipeline/core/segmentation.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/demos.py
+    - pipeline/errors.py
+    - pipeline/ingested.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/rerun_io.py
+    - pipeline/schemas.py
+    - pipeline/segment
     params:
-      - segment
+    - segment
     outs:
-      - data/segmented/reference
-      - data/segmented/corrected
-      - logs/segment.rrd
+    - data/segmented/reference
+    - data/segmented/corrected
+    - logs/segment.rrd
     metrics:
-      - data/segmented/report.json:
-          cache: false
+    - data/segmented/report.json:
+        cache: false
   train:
-    cmd: hlp train --in data/segmented --out models --rrd logs/train.rrd --quiet
+    cmd: hlp train --in data/segmented --out models --rrd logs/train.rrd
     deps:
-      - data/segmented/reference
-      - data/segmented/corrected
-      - pipeline/train
-      - pipeline/core/modes.py
-      - pipeline/rerun_io.py
+    - data/segmented/reference
+    - data/segmented/corrected
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/geometry.py
+    - pipeline/core/modes.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/errors.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/rerun_io.py
+    - pipeline/schemas.py
+    - pipeline/train/__init__.py
+    - pipeline/train/learners.py
+    - pipeline/train/run.py
+    - pipeline/train/sampling.py
+    - pipeline/train/splits.py
+    - pipeline/train/store.py
+    - pipeline/train/view.py
     params:
-      - train
-      - segment.modes
+    - train
+    - segment.modes
     outs:
-      - models
-      - logs/train.rrd
+    - models
+    - logs/train.rrd
   evaluate:
-    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --out data/evaluated --reports reports --rrd logs/evaluate.rrd --quiet
+    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --out data/evaluated --reports reports --rrd logs/evaluate.rrd
     deps:
-      - data/ingested/trials.parquet
-      - data/segmented/reference
-      - data/segmented/corrected
-      - models
-      - pipeline/core
-      - pipeline/evaluate
-      - pipeline/train/adapter.py
-      - pipeline/rerun_io.py
+    - data/ingested/trials.parquet
+    - data/segmented/reference
+    - data/segmented/corrected
+    - models
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/arm.py
+    - pipeline/core/geometry.py
+    - pipeline/core/metric.py
+    - pipeline/core/modes.py
+    - pipeline/core/planner.py
+    - pipeline/core/segmentation.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/demos.py
+    - pipeline/errors.py
+    - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/planning.py
+    - pipeline/evaluate/run.py
+    - pipeline/evaluate/view.py
+    - pipeline/ingested.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/rerun_io.py
+    - pipeline/schemas.py
+    - pipeline/train/__init__.py
+    - pipeline/train/adapter.py
+    - pipeline/train/learners.py
+    - pipeline/train/sampling.py
+    - pipeline/train/splits.py
+    - pipeline/train/store.py
     params:
-      - segment.modes
+    - segment.modes
     outs:
-      - data/evaluated
-      - logs/evaluate.rrd
-      - reports/s_hlp_by_participant.png:
-          cache: false
-      - reports/confusion_reference.png:
-          cache: false
-      - reports/confusion_corrected.png:
-          cache: false
-      - reports/table1.md:
-          cache: false
+    - data/evaluated
+    - logs/evaluate.rrd
+    - reports/s_hlp_by_participant.png:
+        cache: false
+    - reports/confusion_reference.png:
+        cache: false
+    - reports/confusion_corrected.png:
+        cache: false
+    - reports/table1.md:
+        cache: false
     metrics:
-      - reports/table1.json:
-          cache: false
+    - reports/table1.json:
+        cache: false
     plots:
-      - reports/confusion_reference.csv:
-          cache: false
-          template: confusion
-          x: actual
-          y: predicted
-      - reports/confusion_corrected.csv:
-          cache: false
-          template: confusion
-          x: actual
-          y: predicted
-      - reports/s_hlp_by_participant.csv:
-          cache: false
-          template: bar_horizontal
-          x: reference
-          y: participant
+    - reports/confusion_reference.csv:
+        cache: false
+        template: confusion
+        x: actual
+        y: predicted
+    - reports/confusion_corrected.csv:
+        cache: false
+        template: confusion
+        x: actual
+        y: predicted
+    - reports/s_hlp_by_participant.csv:
+        cache: false
+        template: bar_horizontal
+        x: reference
+        y: participant
   deploy:
-    # Progress on stderr (no --quiet): a line every 10 s under dvc repro.
     cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --cache data/deploy_cache
     deps:
-      - models
-      - pipeline/core
-      - pipeline/deploy
-      # train/adapter.py imports train/run.py, which imports ingest/run.py
-      - pipeline/train
-      - pipeline/ingest
-      - pipeline/mcap_io.py
-      - pipeline/dataset.py
-      - pipeline/parallel.py
-      - pipeline/rerun_io.py
-      - pipeline/schemas.py
-      - pipeline/params.py
-      - pipeline/atomic.py
-      - pipeline/errors.py
+    - models
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/arm.py
+    - pipeline/core/geometry.py
+    - pipeline/core/modes.py
+    - pipeline/core/planner.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/deploy
+    - pipeline/errors.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/rerun_io.py
+    - pipeline/schemas.py
+    - pipeline/train/__init__.py
+    - pipeline/train/adapter.py
+    - pipeline/train/learners.py
+    - pipeline/train/sampling.py
+    - pipeline/train/store.py
     params:
-      - deploy
+    - deploy
     outs:
-      - data/deployed
-      - logs/deploy.rrd
-      # Finished runs, keyed by everything a result depends on: kept between runs.
-      - data/deploy_cache:
-          persist: true
-          cache: false
-      - reports/robot.md:
-          cache: false
-      - reports/robot_success.png:
-          cache: false
+    - data/deployed
+    - logs/deploy.rrd
+    - data/deploy_cache:
+        persist: true
+        cache: false
+    - reports/robot.md:
+        cache: false
+    - reports/robot_success.png:
+        cache: false
     metrics:
-      - reports/robot.json:
-          cache: false
+    - reports/robot.json:
+        cache: false
