@@ -161,3 +161,19 @@ def test_gp_prediction_is_sklearns_posterior_mean():
         model.predict(grid), reference.predict(grid) + model.offset_, atol=1e-10
     )
     assert np.sqrt(np.mean((model.predict(x) - y) ** 2)) < 0.2
+
+
+def test_two_trainings_give_byte_identical_model_files(sample_segment, sample_models, tmp_path):
+    """Identical inputs, identical files: DVC sees no change, downstream hashes hold."""
+    from conftest import SMALL_TRAIN
+
+    from pipeline.params import TrainParams
+    from pipeline.train.run import run
+
+    again = tmp_path / "models"
+    run(TrainParams(**SMALL_TRAIN), sample_segment, again, ("reference", "corrected"), quiet=True)
+    first = sorted(p.relative_to(sample_models) for p in sample_models.rglob("*") if p.is_file())
+    second = sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    assert first == second
+    differ = [str(p) for p in first if (sample_models / p).read_bytes() != (again / p).read_bytes()]
+    assert not differ, differ

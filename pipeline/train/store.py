@@ -36,11 +36,57 @@ def versions() -> dict[str, str]:
 
 
 def save(model, path: Path, card: dict) -> None:
-    """Write `path` (.skops) and its card (`path` with .json)."""
+    """Write `path` (.skops) and its card (`path` with .json), byte-identical for identical
+    models (`canonical`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    sio.dump(model, path)
+    raw = path.with_name(f".{path.name}.raw")
+    sio.dump(model, raw)
+    canonical(raw, path)
+    raw.unlink()
     card = {**card, "versions": versions(), "file": path.name}
     path.with_suffix(".json").write_text(json.dumps(card, indent=2, default=float) + "\n")
+
+
+def canonical(src: Path, dest: Path) -> None:
+    """Rewrite a skops zip without what changes from run to run: its members' write times
+    (all 1980-01-01) and the object ids skops names nodes and array files by (renumbered in
+    the order they first appear in schema.json). skops loads the result as it does the
+    original: the ids only have to be consistent within a file."""
+    numbers: dict[int, int] = {}
+
+    def renumber(n: int) -> int:
+        return numbers.setdefault(n, len(numbers) + 1)
+
+    def walk(node):
+        if isinstance(node, dict):
+            out = {}
+            for k, v in node.items():
+                if k == "__id__" and isinstance(v, int):
+                    out[k] = renumber(v)
+                elif k == "file" and isinstance(v, str) and v.removesuffix(".npy").isdigit():
+                    out[k] = f"{renumber(int(v.removesuffix('.npy')))}.npy"
+                else:
+                    out[k] = walk(v)
+            return out
+        if isinstance(node, list):
+            return [walk(v) for v in node]
+        return node
+
+    with zipfile.ZipFile(src) as zin:
+        schema = walk(json.loads(zin.read("schema.json")))
+        members = {"schema.json": json.dumps(schema, indent=2).encode()}
+        for info in zin.infolist():
+            name = info.filename
+            if name != "schema.json" and name.removesuffix(".npy").isdigit():
+                name = f"{renumber(int(name.removesuffix('.npy')))}.npy"
+            if info.filename != "schema.json":
+                members[name] = zin.read(info)
+    with zipfile.ZipFile(dest, "w") as zout:
+        for name in sorted(members):
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zout.writestr(info, members[name])
 
 
 def load(path: Path):
