@@ -1,5 +1,6 @@
 # The pipeline. Each stage lists every project file its command imports (tests/test_dvc_deps.py
-# checks it), so an edit to any of them re-runs the stage. Progress bars go to stderr.
+# checks it), so an edit to any of them re-runs the stage. Progress bars go to stderr. The
+# metrics files hold the headline numbers (`dvc metrics show`); the full reports beside them.
 stages:
   ingest:
     cmd: hlp ingest --source ${data.source} --out data/ingested --rrd logs/ingest.rrd
@@ -27,8 +28,10 @@ stages:
     - data/ingested/interactions.parquet
     - data/ingested/mcap
     - logs/ingest.rrd
-    metrics:
     - data/ingested/report.json:
+        cache: false
+    metrics:
+    - data/ingested/metrics.json:
         cache: false
   segment:
     cmd: hlp segment --in data/ingested --out data/segmented --rrd logs/segment.rrd
@@ -62,8 +65,10 @@ stages:
     - data/segmented/reference
     - data/segmented/corrected
     - logs/segment.rrd
-    metrics:
     - data/segmented/report.json:
+        cache: false
+    metrics:
+    - data/segmented/metrics.json:
         cache: false
   train:
     cmd: hlp train --in data/segmented --out models --rrd logs/train.rrd
@@ -126,6 +131,7 @@ stages:
     - pipeline/params.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/timings.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
     - pipeline/train/learners.py
@@ -145,8 +151,10 @@ stages:
         cache: false
     - reports/table1.md:
         cache: false
-    metrics:
     - reports/table1.json:
+        cache: false
+    metrics:
+    - reports/table1_metrics.json:
         cache: false
     plots:
     - reports/confusion_reference.csv:
@@ -184,6 +192,7 @@ stages:
     - pipeline/params.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/timings.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
     - pipeline/train/learners.py
@@ -201,6 +210,8 @@ stages:
         cache: false
     - reports/robot_success.png:
         cache: false
-    metrics:
     - reports/robot.json:
+        cache: false
+    metrics:
+    - reports/robot_metrics.json:
         cache: false

@@ -5,71 +5,17 @@ results; and imports point down only."""
 from __future__ import annotations
 
 import ast
+import importlib.util
 from pathlib import Path
 
 import pytest
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGE = REPO / "pipeline"
-
-
-def _module_file(name: str) -> Path | None:
-    """The file of a `pipeline...` module (a package's __init__.py), None if not ours."""
-    if name != "pipeline" and not name.startswith("pipeline."):
-        return None
-    path = REPO / Path(*name.split("."))
-    if path.is_dir():
-        return path / "__init__.py"
-    return path.with_suffix(".py") if path.with_suffix(".py").exists() else None
-
-
-def _imports(tree: ast.AST, package: str) -> set[str]:
-    """Every module an AST imports, at any depth (lazy imports in functions included)."""
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
-                base = f"{base}.{node.module}" if node.module else base
-            names.add(base)
-            names |= {f"{base}.{a.name}" for a in node.names}  # `from pkg import module`
-    return names
-
-
-def closure(start: set[str], entry: Path | None = None) -> set[Path]:
-    """Project files executed when the modules `start` are imported (`entry`, a file whose
-    own imports are given in `start`, is counted but not scanned)."""
-    seen: set[Path] = {entry} if entry else set()
-    todo = list(start)
-    while todo:
-        name = todo.pop()
-        parts = name.split(".")
-        for k in range(1, len(parts) + 1):  # importing a.b.c runs a, a.b, a.b.c
-            path = _module_file(".".join(parts[:k]))
-            if path is None or path in seen:
-                continue
-            seen.add(path)
-            package = ".".join(parts[:k]) if path.name == "__init__.py" else ".".join(parts[: k - 1])
-            todo += _imports(ast.parse(path.read_text()), package)
-    return seen
-
-
-def _handler_imports(command: str) -> set[str]:
-    """The modules `hlp <command>` imports: cli.py's own and its handler's lazy imports."""
-    tree = ast.parse((PACKAGE / "cli.py").read_text())
-    top = {
-        n.module
-        for n in tree.body
-        if isinstance(n, ast.ImportFrom) and n.module and n.module.startswith("pipeline")
-    }
-    handler = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == f"_{command}")
-    return {*top, *_imports(handler, "pipeline")}
-
-
+_spec = importlib.util.spec_from_file_location("dvc_deps", REPO / "scripts" / "dvc_deps.py")
+dvc_deps = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(dvc_deps)
+PACKAGE = dvc_deps.PACKAGE
 STAGES = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
 
 
@@ -78,17 +24,17 @@ def test_every_imported_project_file_is_a_dependency(stage):
     spec = STAGES[stage]
     command = spec["cmd"].split()[1]
     deps = [REPO / d for d in spec["deps"] if not str(d).startswith(("$", ".."))]
-    files = closure(_handler_imports(command), PACKAGE / "cli.py")
+    files = dvc_deps.stage_closure(command)
     missing = sorted(
-        str(f.relative_to(REPO))
-        for f in files
-        if not any(f == d or d in f.parents for d in deps)
+        str(f.relative_to(REPO)) for f in files if not any(f == d or d in f.parents for d in deps)
     )
-    assert not missing, f"dvc.yaml stage '{stage}' misses deps {missing}"
+    assert not missing, (
+        f"dvc.yaml stage '{stage}' misses deps {missing} (scripts/dvc_deps.py --write)"
+    )
 
 
 def test_hlp_plan_loads_no_ingest_mcap_or_rerun():
-    files = closure(_handler_imports("plan"), PACKAGE / "cli.py")
+    files = dvc_deps.stage_closure("plan")
     files = {str(f.relative_to(PACKAGE)) for f in files}
     assert not {f for f in files if f.startswith("ingest/")}
     assert "mcap_io.py" not in files and "rerun_io.py" not in files
@@ -118,8 +64,8 @@ def test_imports_point_down_and_stages_do_not_import_each_other():
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE)
         package = ".".join(("pipeline", *rel.parts[:-1]))
-        for name in _imports(ast.parse(path.read_text()), package):
-            target = _module_file(name)
+        for name in dvc_deps._imports(ast.parse(path.read_text()), package):
+            target = dvc_deps._module_file(name)
             if target is None or target.name == "__init__.py":
                 continue
             if _layer(target) > _layer(path):

@@ -17,7 +17,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pipeline import parallel, schemas
+from pipeline import parallel, schemas, timings
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.deploy import cache, power, report, world
 from pipeline.deploy.scenes import RobotScene, make_scene
@@ -184,9 +184,8 @@ def run(
         "comparison": comparison,
         "power": checks,
         "paper": report.PAPER,
-        "sweep": counts,
-        "seconds": time.perf_counter() - t0,
     }
+    seconds = time.perf_counter() - t0
     out_dir, reports_dir = Path(out_dir), Path(reports_dir)
     with atomic_dir(out_dir, "deploy") as tmp:
         table_pa = pa.Table.from_pandas(df, schema=schemas.DEPLOY_RESULTS, preserve_index=False)
@@ -198,13 +197,23 @@ def run(
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "robot.json") as tmp:
         tmp.write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
+    headline = {
+        c: {
+            m: {k: r[k] for k in ("strict_success_rate", "success_rate", "total_s")}
+            for m, r in methods.items()
+        }
+        for c, methods in table.items()
+    }
+    with atomic_file(reports_dir / "robot_metrics.json") as tmp:  # `dvc metrics show`
+        tmp.write_text(json.dumps(headline, indent=1, allow_nan=False) + "\n")
+    timings.write(reports_dir, "deploy", {**counts, "seconds": seconds})
     with atomic_file(reports_dir / "robot.md") as tmp:
         tmp.write_text(report.markdown(result))
     with atomic_file(reports_dir / "robot_success.png") as tmp:
         report.plot(result, tmp)
     if rrd:
         save_recording(rrd, scenes, records, params)
-    return result
+    return {**result, "sweep": counts, "seconds": seconds}
 
 
 def save_recording(path, scenes: list[RobotScene], records: dict, params: DeployParams) -> None:

@@ -21,6 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline import ingested, parallel, schemas
+from pipeline import timings as timings_file
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
@@ -61,7 +62,6 @@ def aggregate(df: pd.DataFrame) -> dict:
         "trials": len(df),
         "config_rmse_sh": _rmse(df, "sh"),
         "config_rmse_el": _rmse(df, "el"),
-        "plan_ms_median": float(df["plan_seconds"].median() * 1e3),
     }
 
 
@@ -206,7 +206,19 @@ def run(
         with atomic_file(reports_dir / f"confusion_{mode}.csv") as tmp:
             conf.to_csv(tmp, index=False)
     with atomic_file(reports_dir / "table1.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2) + "\n")
+        tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    headline = {
+        m: {k: round(v["mean"], 4) for k, v in r["table1"].items()}
+        for m, r in report["modes"].items()
+    }
+    with atomic_file(reports_dir / "table1_metrics.json") as tmp:  # `dvc metrics show`
+        tmp.write_text(json.dumps(headline, indent=1) + "\n")
+    timings = {
+        "plan_ms_median": {
+            m: float(g["plan_seconds"].median() * 1e3) for m, g in df.groupby("mode")
+        }
+    }
+    timings_file.write(reports_dir, "evaluate", timings)
     with atomic_file(reports_dir / "table1.md") as tmp:
         tmp.write_text(table1_markdown(report))
     _plots(df, modes, reports_dir)
@@ -270,7 +282,6 @@ def table1_markdown(report: dict) -> str:
         lines.append(
             f"- HLP ({m}, all test trials, this mode's E_n): s_HLP {a['s_hlp']:.3f}; "
             f"Cg accuracy without [1 1] trials {a['cg_accuracy_without_both_object_rows']:.3f}"
-            f"; median planning time {a['plan_ms_median']:.1f} ms"
         )
     return "\n".join(lines) + "\n"
 

@@ -70,6 +70,9 @@ def run(
         )
         report = _report(spec.path, trials, results, participants, ignored_top)
         (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        keys = ("trials_found", "trials_ok", "trials_quarantined", "frames_written")
+        headline = {k: report[k] for k in (*keys, "structured_success_ok")}
+        (tmp / "metrics.json").write_text(json.dumps(headline, indent=1) + "\n")
     if rrd_path is not None:
         from pipeline.ingest.view import save_recording
 

@@ -81,6 +81,11 @@ def run(
                 pq.write_table(tables[name], tmp / mode / f"{name}.parquet")
             report["modes"][mode] = mode_report(tables)
         (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        headline = {
+            m: {"segmented": r["segmented"], "rejected": r["rejected"]}
+            for m, r in report["modes"].items()
+        }
+        (tmp / "metrics.json").write_text(json.dumps(headline, indent=1) + "\n")
     return report
 
 
