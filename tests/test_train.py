@@ -141,7 +141,7 @@ def test_save_load_round_trip(tmp_path):
     )
     for name, model in (("svm", svm), ("gp", gp)):
         path = tmp_path / f"{name}.skops"
-        store.save(model, path, {"learner": name})
+        store.save(model, path, {"learner": name, "mode": "reference", "features": ["a", "b", "c"]})
         loaded = store.load(path)
         np.testing.assert_array_equal(loaded.predict(x), model.predict(x))
         card = store.card(path)
