@@ -128,8 +128,41 @@ def test_vectorised_colon_matches_the_scalar_definition():
         np.testing.assert_array_equal(values[k, : lengths[k]], expected)
 
 
-def test_batched_lso_equals_one_at_a_time():
-    rng = np.random.default_rng(2)
+def _lso_reference(p_i, p_f, r_start, r_end, rects_c, theta, flip, lines=10):
+    """hlp-reference.md §3.7 written out step by step, one scan line and one point at a
+    time: the scalar definition the vectorised lso_batch must equal."""
+    tx, ty = (np.cos(theta), np.sin(theta)) if flip else (np.sin(theta), np.cos(theta))
+    step = (r_start + r_end) / lines
+    spans = []
+    for point in (p_i, p_f):
+        for c, t in ((point[0], tx), (point[1], ty)):
+            lo, hi = c - r_start * t, c + r_end * t
+            spans.append([lo] * lines if lo == hi else list(g.matlab_colon(lo, step * t, hi)))
+    n_lines = min(len(sp) for sp in spans)
+    xi, yi, xf, yf = spans
+    total = 0.0
+    for x, y, w, h in rects_c:
+        x0, x1, y0, y1 = x - w / 2, x + w / 2, y - h / 2, y + h / 2
+        box = None
+        for k in range(n_lines):
+            for j in range(50):
+                f = j / 49
+                px = xi[k] + f * (xf[k] - xi[k])
+                py = yi[k] + f * (yf[k] - yi[k])
+                if x0 <= px <= x1 and y0 <= py <= y1:
+                    box = (
+                        [px, px, py, py]
+                        if box is None
+                        else [min(box[0], px), max(box[1], px), min(box[2], py), max(box[3], py)]
+                    )
+        if box is not None:
+            total += (box[1] - box[0]) * (box[3] - box[2]) / (w * h)
+    return total / len(rects_c)
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_batched_lso_equals_the_scalar_definition(flip):
+    rng = np.random.default_rng(2 + flip)
     rects = np.column_stack(
         [
             rng.uniform(-0.2, 0.2, 6),
@@ -142,7 +175,11 @@ def test_batched_lso_equals_one_at_a_time():
     p_f = rng.uniform(-0.2, 0.2, (20, 2))
     theta = rng.uniform(-np.pi, np.pi, 20)
     include = rng.random((20, 6)) > 0.3
-    batch = g.lso_batch(p_i, p_f, 0.025, 0.04, rects, theta, True, include=include)
+    batch = g.lso_batch(p_i, p_f, 0.025, 0.04, rects, theta, flip, include=include)
+    assert np.count_nonzero(batch) >= 5  # the cases exercise overlaps, not just zeros
     for k in range(20):
-        single = g.lso(p_i[k], p_f[k], 0.025, 0.04, rects[include[k]], theta[k], True)
-        assert batch[k] == single
+        kept = rects[include[k]]
+        expected = (
+            _lso_reference(p_i[k], p_f[k], 0.025, 0.04, kept, theta[k], flip) if len(kept) else 0.0
+        )
+        assert batch[k] == pytest.approx(expected, abs=1e-12), k

@@ -54,7 +54,7 @@ def _scene(xs1, xs2, widths=(0.05, 0.10, 0.15), mirror=False, row_y=None):
     return ts.planning_scene(obstacles, names, (0.0, 0.175), (0.0, -0.25), row_y=row_y)
 
 
-def _plan(scene, models=None, q=CORRECTED):
+def _plan(scene, models=None, q=CORRECTED, **options):
     lengths = arm.ArmLengths(0.185, 0.238)
     joints = {
         "neck": np.array([0.0, -0.567]),
@@ -63,7 +63,7 @@ def _plan(scene, models=None, q=CORRECTED):
         "hand": scene.start,
     }
     config = arm.configuration(joints["hand"], joints["elbow"], joints["shoulder"], joints["neck"])
-    return plan(scene, models or RuleModels(), lengths, config, joints, q)
+    return plan(scene, models or RuleModels(), lengths, config, joints, q, **options)
 
 
 def test_plan_has_one_element_per_row_and_ends_at_the_target():
@@ -107,7 +107,7 @@ def test_an_empty_row_is_gone_through():
 
 
 class MoveFirstRow(RuleModels):
-    """Accepts every object of row 1 (the first three) and only paths through one."""
+    """Accepts every object of row 1 (the first three) and every path."""
 
     def objects(self, f):
         labels = np.zeros(len(f), int)
@@ -123,11 +123,25 @@ def test_object_rows_insert_the_expected_new_location():
     p = _plan(scene, MoveFirstRow())
     assert p.candidate_paths > 1  # several accepted pairs: chosen by arm collision
     assert p.collision == min(p.path_collisions)
-    if p.decisions[0] == "object":
-        obj, new = p.steps[0], p.steps[1]
-        assert obj.action == "object" and new.action == "new_location"
-        expected = new_location(scene.obstacles_bl[p.elements[0].index], obj.moved_to)
+    # Every gap closed (a hand wider than any gap): both rows must move an obstacle.
+    p = _plan(scene, MoveFirstRow(), min_gap_width=1.0)
+    assert p.decisions == ("object", "object")
+    actions = [s.action for s in p.steps]
+    assert actions == ["object", "new_location", "object", "new_location", "target"]
+    for k, (obj, new) in enumerate(((p.steps[0], p.steps[1]), (p.steps[2], p.steps[3]))):
+        expected = new_location(scene.obstacles_bl[p.elements[k].index], obj.moved_to)
         np.testing.assert_allclose(new.end_c, expected)
+
+
+def test_gaps_narrower_than_the_hand_are_never_chosen():
+    scene = _scene([-0.25, -0.05, 0.3], [-0.2, 0.02, 0.25])
+    widths = scene.gaps_bl[:, 2]
+    limit = float(np.median(widths))
+    for models in (RuleModels(), MoveFirstRow()):
+        p = _plan(scene, models, min_gap_width=limit)
+        for e in p.elements:
+            if e.kind == "gap":
+                assert widths[e.index] >= limit
 
 
 def test_new_location_of_each_block():
