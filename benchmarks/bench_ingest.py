@@ -1,6 +1,6 @@
 """Benchmark: ingest the full archive; print wall time, peak memory and their ratios to targets.
 
-Targets (issue 2): at most 30 s wall on this 2-core machine, peak memory under 4 GiB.
+Targets: at most 30 s wall on this 2-core machine, peak memory under 4 GiB.
 Floors for scale: unzipping every member, and parsing each CSV separately with pyarrow on
 one core (both measured here, on the same archive).
 

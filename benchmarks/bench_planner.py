@@ -1,6 +1,6 @@
 """Benchmark: HLP planner time per scene (median, one core) and its growth with objects.
 
-Target (issue 4): at most 20 ms per scene (median, one core), flat in the number of objects.
+Target: at most 20 ms per scene (median, one core), flat in the number of objects.
 Plans real test scenes of fold 0, then seeded synthetic two-row scenes with 4 to 10 obstacles.
 Needs trained models (models/, from `dvc repro` or `hlp train`).
 

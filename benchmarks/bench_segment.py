@@ -1,6 +1,6 @@
 """Benchmark: segment the whole dataset (both modes); print wall time and its ratio to target.
 
-Target (issue 3): at most 30 s wall on this 2-core machine. Needs an ingest output
+Target: at most 30 s wall on this 2-core machine. Needs an ingest output
 (default data/ingested, made by `dvc repro` or `hlp ingest`).
 
     python benchmarks/bench_segment.py [--in data/ingested] [--modes reference corrected]

@@ -195,9 +195,51 @@ def write_mcap(
     chunk_start = len(out)
     out += chunk
 
-    # Message indexes: one record per channel, (log_time, offset-in-chunk) pairs.
-    index_offsets: dict[int, int] = {}
     index_start = len(out)
+    index_offsets = _message_indexes(out, channels, record_channels, record_times, msg_offsets)
+    index_length = len(out) - index_start
+
+    metadata_indexes = []
+    for name, values in metadata.items():
+        rec = _record(Metadata(name=name, metadata=dict(values)))
+        metadata_indexes.append(MetadataIndex(offset=len(out), length=len(rec), name=name))
+        out += rec
+    out += _record(DataEnd(data_section_crc=0))
+
+    stats = Statistics(
+        message_count=len(records),
+        schema_count=1,
+        channel_count=len(channels),
+        attachment_count=0,
+        metadata_count=len(metadata),
+        chunk_count=1,
+        message_start_time=t0,
+        message_end_time=t1,
+        channel_message_counts={
+            c.id: len(t.payloads) for c, t in zip(channels, tracks, strict=True)
+        },
+    )
+    chunk_index = ChunkIndex(
+        message_start_time=t0,
+        message_end_time=t1,
+        chunk_start_offset=chunk_start,
+        chunk_length=len(chunk),
+        message_index_offsets=index_offsets,
+        message_index_length=index_length,
+        compression=compression,
+        compressed_size=len(compressed),
+        uncompressed_size=len(chunk_body),
+    )
+    _summary_and_footer(out, schema, channels, stats, chunk_index, metadata_indexes)
+    out += MAGIC
+    Path(path).write_bytes(bytes(out))
+    return len(records)
+
+
+def _message_indexes(out: bytearray, channels, record_channels, record_times, msg_offsets):
+    """Append one message index record per channel ((log_time, offset-in-chunk) pairs);
+    return channel id -> the record's offset."""
+    index_offsets: dict[int, int] = {}
     for channel in channels:
         mask = record_channels == channel.id
         pairs = np.empty((int(mask.sum()), 2), dtype="<u8")
@@ -209,53 +251,18 @@ def write_mcap(
         out += np.array([2 + 4 + len(body)], "<u8").tobytes()
         out += np.array([channel.id], "<u2").tobytes() + np.array([len(body)], "<u4").tobytes()
         out += body
-    index_length = len(out) - index_start
+    return index_offsets
 
-    metadata_indexes = []
-    for name, values in metadata.items():
-        rec = _record(Metadata(name=name, metadata=dict(values)))
-        metadata_indexes.append(MetadataIndex(offset=len(out), length=len(rec), name=name))
-        out += rec
-    out += _record(DataEnd(data_section_crc=0))
 
+def _summary_and_footer(out: bytearray, schema, channels, stats, chunk_index, metadata_indexes):
+    """Append the summary section (schema, channels, statistics, chunk and metadata
+    indexes), its offsets and the footer, whose CRC covers the summary."""
     summary_start = len(out)
     groups: list[tuple[int, bytes]] = [
         (Opcode.SCHEMA, _record(schema)),
         (Opcode.CHANNEL, b"".join(_record(c) for c in channels)),
-        (
-            Opcode.STATISTICS,
-            _record(
-                Statistics(
-                    message_count=len(records),
-                    schema_count=1,
-                    channel_count=len(channels),
-                    attachment_count=0,
-                    metadata_count=len(metadata),
-                    chunk_count=1,
-                    message_start_time=t0,
-                    message_end_time=t1,
-                    channel_message_counts={
-                        c.id: len(t.payloads) for c, t in zip(channels, tracks, strict=True)
-                    },
-                )
-            ),
-        ),
-        (
-            Opcode.CHUNK_INDEX,
-            _record(
-                ChunkIndex(
-                    message_start_time=t0,
-                    message_end_time=t1,
-                    chunk_start_offset=chunk_start,
-                    chunk_length=len(chunk),
-                    message_index_offsets=index_offsets,
-                    message_index_length=index_length,
-                    compression=compression,
-                    compressed_size=len(compressed),
-                    uncompressed_size=len(chunk_body),
-                )
-            ),
-        ),
+        (Opcode.STATISTICS, _record(stats)),
+        (Opcode.CHUNK_INDEX, _record(chunk_index)),
         (Opcode.METADATA_INDEX, b"".join(_record(m) for m in metadata_indexes)),
     ]
     group_offsets = []
@@ -271,6 +278,3 @@ def write_mcap(
     footer_head += np.array([summary_start, summary_offset_start], "<u8").tobytes()
     crc = zlib.crc32(bytes(out[summary_start:]) + footer_head)
     out += _record(Footer(summary_start, summary_offset_start, crc))
-    out += MAGIC
-    Path(path).write_bytes(bytes(out))
-    return len(records)

@@ -108,10 +108,16 @@ def log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
     root = f"trials/{trial.name}"
     rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log(f"{root}/info", rr.TextDocument(trial.info, media_type="text/markdown"), static=True)
-    obstacles = []
-    for row in trial.layout:
+    _log_layout(rec, root, trial.layout)
+    _log_objects(rec, root, trial)
+    _log_arm(rec, root, trial)
+
+
+def _log_layout(rec: rr.RecordingStream, root: str, layout: list[dict]) -> None:
+    """The static scene: table top, walls, start and end markers."""
+    for row in layout:
         kind = row["kind"]
-        if row["object"] in ("TableTop",):
+        if row["object"] == "TableTop":
             height = max(row["height"], 0.005)
             centre = to_display([row["x"], row["y"] - height / 2, row["z"]])
             size = extent_to_display(row["width"], height, row["depth"])
@@ -135,10 +141,11 @@ def log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
                 ),
                 static=True,
             )
-        elif kind == "obstacle":
-            obstacles.append(row)
-    indexes = trial_indexes(trial.time)
-    for row in obstacles:
+
+
+def _log_objects(rec: rr.RecordingStream, root: str, trial: TrialTracks) -> None:
+    """The obstacles (boxes turning about the vertical) and the target over time."""
+    for row in (r for r in trial.layout if r["kind"] == "obstacle"):
         key = BODIES[row["object"]]
         positions = trial.bodies[key]
         present = ~np.isnan(positions).any(axis=1)
@@ -171,6 +178,11 @@ def log_trial(rec: rr.RecordingStream, trial: TrialTracks) -> None:
                 colors=np.tile(COLORS["target"], (n, 1)),
             ),
         )
+
+
+def _log_arm(rec: rr.RecordingStream, root: str, trial: TrialTracks) -> None:
+    """The arm's joints and links over time, and the hand's whole path."""
+    indexes = trial_indexes(trial.time)
     names = trial.arm_joints
     joints = np.stack([to_display(trial.bodies[j]) for j in names], axis=1)  # (n, joints, 3)
     n = len(trial.time)

@@ -1,1 +1,2 @@
-"""The HLP algorithm, pure and I/O-free (filled by the segment, evaluate and deploy issues)."""
+"""The HLP algorithm, pure and I/O-free: geometry, the task-space model, arm, segmentation,
+learner examples, the planner and the similarity metric."""

@@ -178,6 +178,41 @@ def segment_trial(inp: TrialInput, quirks: Quirks) -> Segmentation:
     gap_flags = np.array([int(_inside_open(go, r).any()) for r in scene.gaps_bl])
 
     flags, moved, pick_push = interaction_decision(inp.log)
+    periods = _checked_periods(inp, pick_push, flags, quirks)
+    sel = _selected_gaps(gap_flags, flags)
+    keypoints, gap_time, last_end, prev = _row_keypoints(
+        inp, flags, moved, periods, sel, goal, config, L
+    )
+    t_target = min(periods[TARGET][0], goal)
+    start = gap_time if flags[1] == 0 else last_end
+    keypoints.append(
+        Keypoint(
+            "target",
+            3,
+            TARGET,
+            t_target,
+            config[t_target],
+            _direction(hand[start], hand[t_target], "target"),
+            (hand[goal] - prev) / L,
+        )
+    )
+    return Segmentation(
+        goal=goal,
+        lengths=lengths,
+        gap_flags=gap_flags,
+        interaction=flags,
+        moved=moved,
+        pick_push=pick_push,
+        periods=periods,
+        selected_gaps=tuple(sel[r] if flags[r] == 0 else 0 for r in (0, 1)),
+        keypoints=tuple(keypoints),
+        moved_by_arm=_moved_by_arm(inp.log),
+        moved_by_geometry=_moved_by_geometry(inp, goal),
+    )
+
+
+def _checked_periods(inp: TrialInput, pick_push, flags, quirks: Quirks) -> dict:
+    """Motion periods of the objects the log names (§5.6), then the §5.7 filters in order."""
     periods: dict[str, tuple[int, int]] = {}
     for name in sorted({e.obj for e in pick_push}):
         track = inp.objects.get(name)
@@ -197,7 +232,14 @@ def segment_trial(inp: TrialInput, quirks: Quirks) -> Segmentation:
         if a < 0:
             raise Rejected("period_before_start", f"'{name}' moves from the first sample")
 
-    sel = _selected_gaps(gap_flags, flags)
+    return periods
+
+
+def _row_keypoints(inp: TrialInput, flags, moved, periods, sel, goal, config, L):
+    """Keypoints of the start and of each row (§5.8): a gap's entry, or an object's
+    approach and end of move; with the last gap time, last end of move and hand position."""
+    hand, scene = inp.hand, inp.scene
+    go = hand[: goal + 1]
     obj_times = {named_row(m): periods[m] for m in moved if m in periods}
     obj_index = {named_row(m): scene.names.index(m) for m in moved}
     keypoints = [Keypoint("start", 0, "", 0, config[0], "--", np.zeros(2))]
@@ -261,32 +303,7 @@ def segment_trial(inp: TrialInput, quirks: Quirks) -> Segmentation:
             )
             prev = hand[t_b]
             last_end = t_b
-    t_target = min(periods[TARGET][0], goal)
-    start = gap_time if flags[1] == 0 else last_end
-    keypoints.append(
-        Keypoint(
-            "target",
-            3,
-            TARGET,
-            t_target,
-            config[t_target],
-            _direction(hand[start], hand[t_target], "target"),
-            (hand[goal] - prev) / L,
-        )
-    )
-    return Segmentation(
-        goal=goal,
-        lengths=lengths,
-        gap_flags=gap_flags,
-        interaction=flags,
-        moved=moved,
-        pick_push=pick_push,
-        periods=periods,
-        selected_gaps=tuple(sel[r] if flags[r] == 0 else 0 for r in (0, 1)),
-        keypoints=tuple(keypoints),
-        moved_by_arm=_moved_by_arm(inp.log),
-        moved_by_geometry=_moved_by_geometry(inp, goal),
-    )
+    return keypoints, gap_time, last_end, prev
 
 
 def _selected_gaps(gap_flags: np.ndarray, flags: tuple[int, int]) -> list[int]:

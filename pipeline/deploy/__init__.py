@@ -1,1 +1,1 @@
-"""Deploy stage: MuJoCo robot evaluator, HLP vs STO (issue 5; scenes and world so far)."""
+"""Deploy stage: the MuJoCo robot evaluator (HLP, STO and the straight line; Tables II-III)."""

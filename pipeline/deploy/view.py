@@ -142,9 +142,9 @@ def save(path: str | Path, views: list[DeployView]) -> None:
 
 
 def _log(rec: rr.RecordingStream, v: DeployView) -> None:
+    """One run: the static scene, then the robot, the objects and the events over time."""
     root, s = f"deploy/{v.name}", v.scene
     w, d, h = s.table_width, s.table_depth, s.table_height
-    n = len(v.time)
     index = [rr.TimeColumn("sim_time", duration=v.time)]
     rec.log(f"{root}/info", rr.TextDocument(v.info, media_type="text/markdown"), static=True)
     rec.log(
@@ -167,6 +167,13 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
         rr.LineStrips3D([v.waypoints], colors=[rerun_io.COLORS["keypoint"]], radii=0.003),
         static=True,
     )
+    _log_robot(rec, root, v, index)
+    _log_objects(rec, root, v, index)
+    _log_events(rec, root, v)
+
+
+def _log_robot(rec: rr.RecordingStream, root: str, v: DeployView, index) -> None:
+    n = len(v.time)
     rec.send_columns(
         f"{root}/robot/arm",
         indexes=index,
@@ -191,6 +198,10 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
         indexes=index,
         columns=rr.LineStrips3D.columns(strips=strips).partition([3] * n),
     )
+
+
+def _log_objects(rec: rr.RecordingStream, root: str, v: DeployView, index) -> None:
+    n, s = len(v.time), v.scene
     shapes = {o.name: o for o in s.obstacles}
     for name, (pos, quat) in v.objects.items():
         quats = np.roll(quat, -1, axis=1)  # MuJoCo wxyz -> rerun xyzw
@@ -217,6 +228,11 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
         kind = rr.Boxes3D if o is not None and o.shape == "box" else rr.Cylinders3D
         rec.log(f"{root}/objects/{name}", kind.from_fields(fill_mode="solid"), static=True)
         rec.send_columns(f"{root}/objects/{name}", indexes=index, columns=columns)
+
+
+def _log_events(rec: rr.RecordingStream, root: str, v: DeployView) -> None:
+    """Each contact's onset (a log line and a marker on the object), then the verdict."""
+    n = len(v.time)
     for t, name, force in v.contacts:
         k = int(np.searchsorted(v.time, t))
         k = min(k, n - 1)

@@ -1,1 +1,1 @@
-"""Evaluate stage: HLP planner on held-out participants and Table I (issue 4; not built yet)."""
+"""Evaluate stage: the HLP planner on held-out participants, s_HLP and Table I; `hlp plan`."""

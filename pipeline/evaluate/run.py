@@ -162,7 +162,16 @@ def run(
         "evaluated trials",
     )
     df = table.to_pandas()
-    trials = ingested.trials(ingest_dir).to_pandas()
+    report = table1_report(df, ingested.trials(ingest_dir).to_pandas(), seg_dir, modes, folds)
+    with atomic_dir(out_dir, "evaluate") as tmp:
+        pq.write_table(table, tmp / "trials.parquet")
+    write_reports(report, df, modes, Path(reports_dir))
+    return report
+
+
+def table1_report(df: pd.DataFrame, trials: pd.DataFrame, seg_dir, modes, folds: int) -> dict:
+    """Table I per mode (mean and std over the folds, every fold), the paper's values, how
+    each number is computed and the human ceiling."""
     ref_demos = pq.read_table(Path(seg_dir) / modes[0] / "demos.parquet").to_pandas()
     report = {
         "folds": folds,
@@ -188,9 +197,11 @@ def run(
             else "per fold",
             "all_test_trials": aggregate(df[df["mode"] == mode]),
         }
-    with atomic_dir(out_dir, "evaluate") as tmp:
-        pq.write_table(table, tmp / "trials.parquet")
-    reports_dir = Path(reports_dir)
+    return report
+
+
+def write_reports(report: dict, df: pd.DataFrame, modes, reports_dir: Path) -> None:
+    """table1.json/.md, the compact metrics, the plot data and plots, the timings."""
     reports_dir.mkdir(parents=True, exist_ok=True)
     per_p = df.groupby(["participant", "mode"])["s_hlp"].mean().unstack()
     with atomic_file(reports_dir / "s_hlp_by_participant.csv") as tmp:
@@ -222,7 +233,6 @@ def run(
     with atomic_file(reports_dir / "table1.md") as tmp:
         tmp.write_text(table1_markdown(report))
     _plots(df, modes, reports_dir)
-    return report
 
 
 def table1_markdown(report: dict) -> str:

@@ -144,6 +144,7 @@ def _boxes(rects_c: np.ndarray, **kwargs) -> rr.Boxes2D:
 
 
 def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
+    """One trial: the table, obstacles, gaps and target, then the human and the plan."""
     root = f"plans/{v.name}/scene"
     x, y, w, d = ts.TABLE_C
     table = np.array([[x - w / 2, y - d / 2], [x + w / 2, y - d / 2], [x + w / 2, y + d / 2]])
@@ -177,6 +178,11 @@ def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
         _boxes(v.target_c, colors=[rerun_io.COLORS["target"]], labels=["Target"]),
         static=True,
     )
+    _log_human(rec, root, v)
+    _log_planned(rec, root, v)
+
+
+def _log_human(rec: rr.RecordingStream, root: str, v: PlanView) -> None:
     rec.log(
         f"{root}/human/path",
         rr.LineStrips2D([_flip(v.hand_path)], colors=[rerun_io.COLORS["hand_path"]]),
@@ -192,6 +198,9 @@ def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
         ),
         static=True,
     )
+
+
+def _log_planned(rec: rr.RecordingStream, root: str, v: PlanView) -> None:
     start = v.hand_path[:1]
     rec.log(
         f"{root}/plan/keypoints",

@@ -1,1 +1,1 @@
-"""Segment stage: qualitative task-space model and state-action pairs (issue 3; not built yet)."""
+"""Segment stage: the qualitative task-space model and each learner's state-action pairs."""

@@ -1,1 +1,1 @@
-"""Train stage: the decision learners (issue 4; not built yet)."""
+"""Train stage: the five decision learners per mode and cross-participant fold."""
