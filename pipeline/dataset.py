@@ -73,6 +73,17 @@ TRIAL_DIR_RE = re.compile(r"^T(\d{3})$")
 MOVEMENT_RE = re.compile(r"^(?P<stem>.+)_movement_T(?P<trial>\d{3})\.csv$")
 
 
+# What describes a trial, in the order the MCAP metadata and the recordings show it.
+TRIAL_KEYS = (
+    "participant",
+    "trial",
+    "block",
+    "outcome",
+    "shared_trial",
+    "trial_name",
+    "handedness",
+    "n_samples",
+)
 OBSTACLE_PREFIX = "FailOnTouchObstacle"
 OBSTACLE_HEIGHT = 0.12  # m, every VR obstacle's height
 

@@ -29,6 +29,7 @@ from pipeline.dataset import (
     SCENE_ITEMS,
     TARGET,
     TRACKER_HEADER,
+    TRIAL_KEYS,
     TRACKERS,
     object_header,
     trial_dir,
@@ -474,18 +475,7 @@ def _log_rows(tf: TrialFiles, events: list[dict]) -> list[dict]:
 
 
 def _mcap_metadata(row: dict, grid: list[dict], scene: list[dict], events: list[dict]):
-    keys = (
-        "participant",
-        "trial",
-        "block",
-        "outcome",
-        "shared_trial",
-        "trial_name",
-        "handedness",
-        "n_samples",
-        "t_first",
-        "duration",
-    )
+    keys = (*TRIAL_KEYS, "t_first", "duration")
     layout_keys = ("object", "x", "y", "z", "width", "height", "depth")
     return {
         "trial": {k: "" if row[k] is None else str(row[k]) for k in keys},

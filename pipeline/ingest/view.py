@@ -11,7 +11,7 @@ import pyarrow.parquet as pq
 import rerun.blueprint as rrb
 
 from pipeline import ingested, rerun_io
-from pipeline.dataset import TRIAL_DIR_RE
+from pipeline.dataset import TRIAL_DIR_RE, TRIAL_KEYS
 
 
 def save_recording(out_dir: Path, selection: tuple[str, ...], rrd_path) -> list[str]:
@@ -47,17 +47,7 @@ def _trial_tracks(out_dir, trials, objects, participant, trial) -> rerun_io.Tria
     ).to_pylist()[0]
     bodies, yaw = ingested.body_tracks(frames)
     shown = {**row, "duration": f"{row['duration']:.2f} s"}
-    keys = (
-        "participant",
-        "trial",
-        "block",
-        "outcome",
-        "shared_trial",
-        "trial_name",
-        "handedness",
-        "n_samples",
-        "duration",
-    )
+    keys = (*TRIAL_KEYS, "duration")
     info = "\n".join(f"- **{k}**: {'-' if shown[k] is None else shown[k]}" for k in keys)
     return rerun_io.TrialTracks(
         name=f"{participant}_T{trial:03d}",
