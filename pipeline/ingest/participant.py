@@ -29,8 +29,8 @@ from pipeline.dataset import (
     SCENE_ITEMS,
     TARGET,
     TRACKER_HEADER,
-    TRIAL_KEYS,
     TRACKERS,
+    TRIAL_KEYS,
     object_header,
     trial_dir,
 )
