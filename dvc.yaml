@@ -18,6 +18,7 @@ stages:
     - pipeline/params.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/tables.py
     params:
     - data.source
     - ingest
@@ -59,6 +60,7 @@ stages:
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/segment
+    - pipeline/tables.py
     params:
     - segment
     outs:
@@ -88,6 +90,7 @@ stages:
     - pipeline/params.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/tables.py
     - pipeline/train/__init__.py
     - pipeline/train/learners.py
     - pipeline/train/run.py
@@ -131,6 +134,7 @@ stages:
     - pipeline/params.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/tables.py
     - pipeline/timings.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py

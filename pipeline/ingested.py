@@ -12,10 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
-from pipeline import schemas
+from pipeline import schemas, tables
 from pipeline.dataset import BODIES
 from pipeline.errors import HlpError, SourceError
 
@@ -23,28 +21,14 @@ from pipeline.errors import HlpError, SourceError
 def _read(path: Path, schema: pa.Schema, filters=None) -> pa.Table:
     if not path.exists():
         raise SourceError(f"{path} does not exist: {path.parent} is not an ingest output")
-    try:
-        table = pq.read_table(path, filters=filters)
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise HlpError(f"{path}: not a readable Parquet file ({exc})") from None
-    schemas.validate(table, schema, str(path))
-    return table
-
-
-def _refuse_duplicates(table: pa.Table, keys: list[str], path: Path) -> None:
-    counts = table.group_by(keys).aggregate([([], "count_all")])
-    dup = counts.filter(pc.greater(counts["count_all"], 1))
-    if dup.num_rows:
-        first = dup.slice(0, 1).to_pylist()[0]
-        key = ", ".join(f"{k}={first[k]!r}" for k in keys)
-        raise HlpError(f"{path}: {dup.num_rows} duplicated key(s) ({', '.join(keys)}), e.g. {key}")
+    return tables.read(path, schema, filters)
 
 
 def trials(ingest_dir: str | Path) -> pa.Table:
     """trials.parquet, one row per (participant, trial), validated."""
     path = Path(ingest_dir) / "trials.parquet"
     table = _read(path, schemas.TRIALS)
-    _refuse_duplicates(table, ["participant", "trial"], path)
+    tables.refuse_duplicates(table, ["participant", "trial"], path)
     return table
 
 

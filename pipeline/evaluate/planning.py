@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
+from pipeline import schemas, tables
 from pipeline.core import arm
 from pipeline.core import metric as M
 from pipeline.core.modes import quirks
@@ -43,8 +43,10 @@ def start_state(inp, row: dict):
 def segmented_demos(ingest_dir, seg_dir, mode: str, participant: str, limit: int | None = None):
     """(Demo, demos.parquet row) of a participant's demos segmented in `mode`, in trial
     order, inputs mirrored where the mode mirrors left-handers."""
-    demos = pq.read_table(
-        Path(seg_dir) / mode / "demos.parquet", filters=[("participant", "=", participant)]
+    demos = tables.read(
+        Path(seg_dir) / mode / "demos.parquet",
+        schemas.DEMOS,
+        filters=[("participant", "=", participant)],
     )
     rows = {r["trial"]: r for r in demos.to_pylist() if r["status"] == "segmented"}
     trials = demo_trials(Path(ingest_dir))
@@ -64,7 +66,7 @@ def evaluate_fold(
     """Per-trial results of one mode and fold."""
     q = quirks(mode)
     models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
-    keypoints = pq.read_table(Path(seg_dir) / mode / "keypoints.parquet")
+    keypoints = tables.read(Path(seg_dir) / mode / "keypoints.parquet", schemas.KEYPOINTS)
     out = []
     for p in participants:
         kp = keypoints.filter(pc.equal(keypoints["participant"], p)).to_pylist()

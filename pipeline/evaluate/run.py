@@ -20,7 +20,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pipeline import ingested, parallel, schemas
+from pipeline import ingested, parallel, schemas, tables
 from pipeline import timings as timings_file
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
@@ -137,7 +137,7 @@ def run(
     models_dir = Path(models_dir)
     if not (models_dir / "splits.parquet").exists():
         raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
-    splits = pq.read_table(models_dir / "splits.parquet")
+    splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
     folds = int(max(splits.column("fold").to_pylist())) + 1
     jobs = [
         (str(ingest_dir), str(seg_dir), str(models_dir), m, k, fold_participants(splits, k, "test"))
@@ -172,7 +172,7 @@ def run(
 def table1_report(df: pd.DataFrame, trials: pd.DataFrame, seg_dir, modes, folds: int) -> dict:
     """Table I per mode (mean and std over the folds, every fold), the paper's values, how
     each number is computed and the human ceiling."""
-    ref_demos = pq.read_table(Path(seg_dir) / modes[0] / "demos.parquet").to_pandas()
+    ref_demos = tables.read(Path(seg_dir) / modes[0] / "demos.parquet", schemas.DEMOS).to_pandas()
     report = {
         "folds": folds,
         "modes": {},

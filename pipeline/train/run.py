@@ -15,10 +15,9 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pyarrow.parquet as pq
 
-from pipeline import parallel
+from pipeline import parallel, schemas, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import MODES, quirks
 from pipeline.errors import SourceError
@@ -50,9 +49,9 @@ def train_fold(
     out = Path(out_dir) / mode / f"fold_{fold}"
     summary = {}
     for learner, table in TABLES.items():
-        df = pd.read_parquet(
-            Path(seg_dir) / mode / f"{table}.parquet", filters=[("participant", "in", participants)]
-        )
+        path = Path(seg_dir) / mode / f"{table}.parquet"
+        schema = schemas.SEGMENT_TABLES[table]
+        df = tables.read(path, schema, filters=[("participant", "in", participants)]).to_pandas()
         x = L.design(learner, df)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # GP hyper-parameters at their bounds, logged below
@@ -108,7 +107,9 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
     for mode in modes:
         if not (seg_dir / mode / "examples_gap.parquet").exists():
             raise SourceError(f"'{seg_dir}' has no {mode} examples; run `hlp segment` first")
-    demos = pq.read_table(seg_dir / modes[0] / "demos.parquet", columns=["participant"])
+    demos = tables.read(
+        seg_dir / modes[0] / "demos.parquet", schemas.DEMOS, columns=["participant"]
+    )
     people = sorted(set(demos.column("participant").to_pylist()))
     if params.protocol == "paper" and params.train_participants >= len(people):
         raise SourceError(
