@@ -67,8 +67,10 @@ def check_out(out: str | Path, stage: str, inputs: Iterable[str | Path] = ()) ->
         raise OutputError(f"--out {out} is an existing file; give a folder for `hlp {stage}`")
     for item in inputs:
         src = Path(item).resolve()
-        if path == src or path in src.parents:
-            raise OutputError(f"--out {out} is, or holds, the input {item}; choose another folder")
+        if path == src or path in src.parents or src in path.parents:
+            raise OutputError(
+                f"--out {out} is, holds or lies in the input {item}; choose another folder"
+            )
     if path.is_dir() and any(path.iterdir()):
         manifest = path / MANIFEST
         try:

@@ -42,8 +42,8 @@ def test_out_refuses_a_folder_of_other_data(small_tree, tmp_path, capsys):
 
 def test_out_refuses_the_source_a_folder_holding_it_and_the_cwd(small_tree, tmp_path, capsys):
     before = sorted(p.name for p in small_tree.iterdir())
-    _refused(capsys, _ingest(small_tree, small_tree), "is, or holds, the input")
-    _refused(capsys, _ingest(small_tree, small_tree.parent), "is, or holds, the input")
+    _refused(capsys, _ingest(small_tree, small_tree), "is, holds or lies in the input")
+    _refused(capsys, _ingest(small_tree, small_tree.parent), "is, holds or lies in the input")
     assert sorted(p.name for p in small_tree.iterdir()) == before
     _refused(capsys, _ingest(small_tree, "."), "not an output")  # the repository itself
 

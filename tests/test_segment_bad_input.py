@@ -94,7 +94,7 @@ def test_not_an_ingest_output(tmp_path, capsys):
 
 def test_the_ingest_folder_is_not_an_out(ingest_copy, capsys):
     before = sorted(p.name for p in ingest_copy.iterdir())
-    _refused(capsys, _segment(ingest_copy, ingest_copy), "is, or holds, the input")
+    _refused(capsys, _segment(ingest_copy, ingest_copy), "is, holds or lies in the input")
     assert sorted(p.name for p in ingest_copy.iterdir()) == before
 
 
