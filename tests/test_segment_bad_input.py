@@ -89,7 +89,8 @@ def test_a_missing_frames_file_is_refused(ingest_copy, tmp_path, capsys):
 
 
 def test_not_an_ingest_output(tmp_path, capsys):
-    _refused(capsys, _segment(tmp_path, tmp_path / "out"), "is not an ingest output")
+    (tmp_path / "empty").mkdir()
+    _refused(capsys, _segment(tmp_path / "empty", tmp_path / "out"), "is not an ingest output")
 
 
 def test_the_ingest_folder_is_not_an_out(ingest_copy, capsys):

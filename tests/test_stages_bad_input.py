@@ -214,10 +214,8 @@ def test_deploy_rrd_that_is_a_folder(sample_models, tmp_path, capsys):
     folder.mkdir()
     params = _params(
         tmp_path,
-        "deploy:\n  scenes: 1\n  conditions: [generalisation_2_5]\n  methods: [line]\n  power_scenes: 0\n  workers: 0\n",
+        "deploy:\n  scenes: 1\n  conditions: [generalisation_2_5]\n  methods: [line]\n"
+        "  power_scenes: 0\n  workers: 0\n",
     )
-    _refused(
-        capsys,
-        _deploy(sample_models, tmp_path, "--params", params, "--rrd", str(folder)),
-        "is a folder",
-    )
+    args = _deploy(sample_models, tmp_path, "--params", params, "--rrd", str(folder))
+    _refused(capsys, args, "is a folder")
