@@ -88,14 +88,32 @@ def check_out(out: str | Path, stage: str, inputs: Iterable[str | Path] = ()) ->
     return path
 
 
-def _writable(path: Path, shown) -> None:
+def check_file(path: str | Path, option: str) -> Path:
+    """A file a stage will write (`--rrd`): not a folder, its folder writable; OutputError."""
+    target = Path(path)
+    if target.is_dir():
+        raise OutputError(f"{option} {path} is a folder; expected a file path")
+    _writable(target.resolve(), path, option)
+    return target
+
+
+def check_folder(path: str | Path, option: str) -> Path:
+    """A shared folder a stage writes files into (`--reports`): a folder, or creatable."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"{option} {path} is a file; expected a folder")
+    _writable(target.resolve() / ".probe", path, option)
+    return target
+
+
+def _writable(path: Path, shown, option: str = "--out") -> None:
     parent = path.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{path.name}.probe-"):
             pass
     except OSError as exc:
-        raise OutputError(f"--out {shown}: cannot write in {parent} ({exc.strerror})") from None
+        raise OutputError(f"{option} {shown}: cannot write in {parent} ({exc.strerror})") from None
 
 
 @contextlib.contextmanager

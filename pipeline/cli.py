@@ -253,6 +253,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Files and folders a stage writes besides --out, checked before any work."""
+    from pipeline.atomic import check_file, check_folder
+
+    if getattr(args, "rrd", None):
+        check_file(args.rrd, "--rrd")
+    if getattr(args, "save", None):
+        check_file(args.save, "--save")
+    if getattr(args, "reports", None):
+        check_folder(args.reports, "--reports")
+
+
 def _terminate(signum, frame):
     raise SystemExit(128 + signum)
 
@@ -262,6 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)  # SystemExit unwinds the pools
     try:
+        _check_outputs(args)
         return args.func(args)
     except HlpError as exc:
         print(f"hlp {args.command}: {exc}", file=sys.stderr)

@@ -218,4 +218,9 @@ def test_deploy_rrd_that_is_a_folder(sample_models, tmp_path, capsys):
         "  power_scenes: 0\n  workers: 0\n",
     )
     args = _deploy(sample_models, tmp_path, "--params", params, "--rrd", str(folder))
-    _refused(capsys, args, "is a folder")
+    _refused(capsys, args, "--rrd", "is a folder")
+    assert not (tmp_path / "deployed").exists()  # refused before any work
+    report = tmp_path / "report.txt"
+    report.write_text("x")
+    args = _deploy(sample_models, tmp_path, "--params", params, "--reports", str(report))
+    _refused(capsys, args, "--reports", "is a file")
