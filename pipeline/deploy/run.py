@@ -197,11 +197,8 @@ def run(
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "robot.json") as tmp:
         tmp.write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
-    headline = {
-        c: {
-            m: {k: r[k] for k in ("strict_success_rate", "success_rate", "total_s")}
-            for m, r in methods.items()
-        }
+    headline = {  # strict success, the headline, per condition and method
+        c: {m: round(r["strict_success_rate"], 4) for m, r in methods.items()}
         for c, methods in table.items()
     }
     with atomic_file(reports_dir / "robot_metrics.json") as tmp:  # `dvc metrics show`
