@@ -5,7 +5,8 @@
   Monte-Carlo splits (timeline `mc_split`), one line per fold.
 - Training rows: the rows each split trained on, per learner, on its own axis.
 - Features (a tab per mode): each feature's distribution for the two classes, as the share
-  of the class's examples per bin (timeline `bin`, 30 equal bins over the feature's range).
+  of the class's examples per bin (30 equal bins over the feature's range), drawn as two
+  curves over the feature's values (2D views: x the feature, y the share, up).
 """
 
 from __future__ import annotations
@@ -97,17 +98,16 @@ def _blueprint(modes: list[str], histograms: list[FeatureHistogram]) -> rrb.Blue
     )
     for mode in modes:
         views = [
-            rrb.TimeSeriesView(
+            rrb.Spatial2DView(
                 origin=f"features/{h.mode}/{h.learner}/{h.feature}",
-                name=f"{h.learner}: {h.feature}",
-                axis_y=unit,
+                name=f"{h.learner}: {h.feature} (share per bin)",
             )
             for h in histograms
             if h.mode == mode
         ]
         if views:
             tabs.append(rrb.Grid(*views, name=f"features ({mode})"))
-    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
+    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="mc_split"), collapse_panels=True)
 
 
 def save_training(
@@ -141,15 +141,24 @@ def _log(rec: rr.RecordingStream, scores: list[LearnerScores], histograms) -> No
             static=True,
         )
     for h in histograms:
-        bins = [rr.TimeColumn("bin", sequence=np.arange(len(h.edges) - 1))]
+        centres = (h.edges[:-1] + h.edges[1:]) / 2
+        span = max(float(h.edges[-1] - h.edges[0]), 1e-9)
+        x = (centres - h.edges[0]) / span  # the feature's range drawn as 0..1 wide
+        root = f"features/{h.mode}/{h.learner}/{h.feature}"
         for label, counts in h.counts.items():
-            entity = f"features/{h.mode}/{h.learner}/{h.feature}/class_{label}"
+            share = counts / max(1, counts.sum())
             rec.log(
-                entity,
-                rr.SeriesLines(names=f"class {label}", colors=CLASS_COLOURS[label]),
+                f"{root}/class_{label}",
+                rr.LineStrips2D(
+                    [np.column_stack([x, -share])],  # rerun's 2D y points down
+                    colors=[CLASS_COLOURS[label]],
+                    labels=[f"class {label}"],
+                    radii=[0.004],
+                ),
                 static=True,
             )
-            share = counts / max(1, counts.sum())
-            rec.send_columns(
-                entity, indexes=bins, columns=rr.Scalars.columns(scalars=share.astype(float))
-            )
+        rec.log(
+            f"{root}/range",
+            rr.TextDocument(f"{h.feature}: {h.edges[0]:.3g} .. {h.edges[-1]:.3g} (x)"),
+            static=True,
+        )
