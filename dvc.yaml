@@ -3,9 +3,9 @@
 # metrics files hold the headline numbers (`dvc metrics show`); the full reports beside them.
 stages:
   ingest:
-    cmd: hlp ingest --source ${data.source} --out data/ingested --rrd logs/ingest.rrd
+    cmd: hlp ingest --out data/ingested --rrd logs/ingest.rrd
     deps:
-    - ${data.source}
+    - ${data.root}
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
@@ -21,6 +21,7 @@ stages:
     - pipeline/tables.py
     params:
     - data.source
+    - data.root
     - ingest
     outs:
     - data/ingested/trials.parquet

@@ -1,7 +1,12 @@
 # Parameters of every stage. Each section mirrors a frozen dataclass in pipeline/params.py.
 data:
-  # The dataset as distributed (zip or unpacked folder). CI overrides this with the sample.
-  source: ../shared/data/hlp-vr-dataset-T001-T099.zip
+  # The dataset as distributed: a zip or an unpacked folder, or a list of them (a dataset in
+  # parts, read as one). CI overrides this with the sample archive.
+  source:
+    - ../shared/data/hlp-vr-dataset-T001-T099.zip
+    - ../shared/data/hlp-vr-unstructured-part.zip
+  # The folder that holds the sources: the ingest stage's DVC dependency.
+  root: ../shared/data
 
 ingest:
   workers: 2

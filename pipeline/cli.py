@@ -15,15 +15,23 @@ import sys
 import time
 
 from pipeline.errors import HlpError
-from pipeline.params import DeployParams, IngestParams, SegmentParams, TrainParams, read
+from pipeline.params import (
+    DataParams,
+    DeployParams,
+    IngestParams,
+    SegmentParams,
+    TrainParams,
+    read,
+)
 
 
 def _ingest(args: argparse.Namespace) -> int:
     from pipeline.ingest.run import run
 
     params = read(IngestParams, args.params, _workers(args))
+    sources = args.source or read(DataParams, args.params).sources
     t0 = time.perf_counter()
-    report = run(params, args.source, args.out, rrd_path=args.rrd, quiet=args.quiet)
+    report = run(params, sources, args.out, rrd_path=args.rrd, quiet=args.quiet)
     elapsed = time.perf_counter() - t0
     print(
         f"ingest: {report['trials_found']} trials found, {report['trials_ok']} ok, "
@@ -184,7 +192,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     p = sub.add_parser("ingest", help="raw VR dataset (zip or folder) -> validated tables")
-    p.add_argument("--source", required=True, help="dataset zip or unpacked folder")
+    p.add_argument(
+        "--source",
+        action="append",
+        default=None,
+        help="dataset zip or unpacked folder; repeat it for a dataset in parts "
+        "(default: params data.source)",
+    )
     p.add_argument("--out", required=True, help="output folder (replaced atomically)")
     p.add_argument("--rrd", default=None, help="write a rerun recording of selected trials")
     p.add_argument("--params", default="params.yaml", help="params file (section 'ingest')")

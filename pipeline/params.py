@@ -183,10 +183,21 @@ class DeployParams(_Section):
 
 
 class DataParams(_Section):
-    """Section `data` of params.yaml: the dataset source (a zip or a folder)."""
+    """Section `data` of params.yaml.
+
+    Attributes:
+        source: the dataset as distributed: a zip or an unpacked folder, or a list of them
+            (a dataset delivered in parts).
+        root: the folder that holds the sources (the ingest stage's DVC dependency).
+    """
 
     section: ClassVar[str] = "data"
-    source: StrictStr | None = None
+    source: StrictStr | Annotated[tuple[StrictStr, ...], Field(min_length=1)]
+    root: StrictStr = "../shared/data"
+
+    @property
+    def sources(self) -> list[str]:
+        return [self.source] if isinstance(self.source, str) else list(self.source)
 
 
 def load_section(path: str | Path, section: str) -> dict[str, Any]:

@@ -38,7 +38,8 @@ def run(
     rrd_path: str | os.PathLike | None = None,
     quiet: bool = False,
 ) -> dict:
-    """Ingest the dataset at `source_path` into `out_dir`; return the report."""
+    """Ingest the dataset at `source_path` (a zip or folder, or a list of them: the parts
+    of one dataset) into `out_dir`; return the report."""
     spec = open_spec(source_path)
     source = DatasetSource(spec)
     try:
@@ -57,7 +58,7 @@ def run(
     finally:
         source.close()
     if not todo:
-        raise SourceError(f"source '{source_path}' holds no participant folders (sub_XX/)")
+        raise SourceError(f"source '{spec.path}' holds no participant folders (sub_XX/)")
 
     out_dir = Path(out_dir)
     with atomic_dir(out_dir, "ingest") as tmp:
