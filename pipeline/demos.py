@@ -1,4 +1,6 @@
-"""From the ingest tables to the core's `TrialInput`s: one participant at a time.
+"""From the ingest tables to the core's inputs, one participant at a time: `TrialInput`s
+of the paper's two-row model (the structured block), or `LayoutInput`s of the generalised
+model (any block, any layout).
 
 Planar coordinates are Unity (x, z). In a mode that mirrors left-handed participants (Q23),
 every x is negated here, before the core sees the trial.
@@ -15,7 +17,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from pipeline import ingested
+from pipeline.core import layout as lay
 from pipeline.core import taskspace as ts
+from pipeline.core.layout_segmentation import LayoutInput
 from pipeline.core.segmentation import Event, Rejected, TrialInput, named_row
 from pipeline.dataset import BODIES
 
@@ -34,11 +38,14 @@ class Demo:
     final_positions: dict[str, np.ndarray]  # object -> last planar position of its track
 
 
-def demo_trials(ingest_dir: Path) -> pa.Table:
-    """Structured, successful, ok trials: the demonstrations (§1.1)."""
+def demo_trials(ingest_dir: Path, blocks: tuple[str, ...] = ("structured",)) -> pa.Table:
+    """Successful, ok trials of `blocks` (the paper's: the structured block, §1.1)."""
     trials = ingested.trials(ingest_dir)
     keep = pc.and_(
-        pc.and_(pc.equal(trials["block"], "structured"), pc.equal(trials["outcome"], "Success")),
+        pc.and_(
+            pc.is_in(trials["block"], pa.array(list(blocks))),
+            pc.equal(trials["outcome"], "Success"),
+        ),
         pc.equal(trials["status"], "ok"),
     )
     return trials.filter(keep)
@@ -68,6 +75,103 @@ def participant_demos(
         except Rejected as exc:
             out.append(Demo(participant, t, row["handedness"], None, exc, {}))
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class LayoutDemo:
+    """A successful trial of any block, for the generalised model."""
+
+    participant: str
+    trial: int
+    block: str
+    handedness: str | None
+    inp: LayoutInput | None
+    rejected: Rejected | None
+    final_positions: dict[str, np.ndarray]
+
+
+def participant_layout_demos(
+    ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool
+) -> list[LayoutDemo]:
+    """The demos of one participant in the generalised model (no layout check: any layout)."""
+    ingest_dir = Path(ingest_dir)
+    frames = ingested.frames(ingest_dir, participant, sorted({r["trial"] for r in trials}))
+    objects = _grouped(ingested.objects(ingest_dir, participant))
+    logs = _grouped(ingested.interactions(ingest_dir, participant))
+    bounds = {t: (int(a), int(b)) for t, a, b in _runs(frames.column("trial").to_numpy())}
+    out = []
+    for row in trials:
+        t = row["trial"]
+        a, b = bounds[t]
+        mirror = mirror_left and row["handedness"] == "left"
+        try:
+            inp, final = _layout_input(
+                frames.slice(a, b - a), objects.get(t, []), logs.get(t, []), mirror
+            )
+            out.append(
+                LayoutDemo(participant, t, row["block"], row["handedness"], inp, None, final)
+            )
+        except Rejected as exc:
+            out.append(LayoutDemo(participant, t, row["block"], row["handedness"], None, exc, {}))
+    return out
+
+
+def layout_of(layout_rows: list[dict], mirror: bool = False) -> lay.Layout:
+    """The generalised scene of a trial's layout rows (grid and scene layouts)."""
+    sign = -1.0 if mirror else 1.0
+    grid = sorted((r for r in layout_rows if r["layout"] == "grid"), key=lambda r: r["row_index"])
+    target = [r for r in grid if r["kind"] == "target"]
+    obstacles = [r for r in grid if r["kind"] == "obstacle"]
+    start = [r for r in layout_rows if r["layout"] == "scene" and r["object"] == "StartPoint"]
+    table = [r for r in layout_rows if r["layout"] == "scene" and r["object"] == "TableTop"]
+    if len(target) != 1 or not start:
+        raise Rejected("bad_scene", "the layout has no single Target or no StartPoint")
+    table_c = (
+        np.array([sign * table[0]["x"], table[0]["z"], table[0]["width"], table[0]["depth"]])
+        if table
+        else ts.TABLE_C
+    )
+    return lay.layout(
+        [[sign * r["x"], r["z"], r["width"], r["depth"]] for r in obstacles],
+        [r["object"] for r in obstacles],
+        (sign * target[0]["x"], target[0]["z"]),
+        (sign * start[0]["x"], start[0]["z"]),
+        table_c,
+    )
+
+
+def _layout_input(frames: pa.Table, layout_rows: list[dict], log: list[dict], mirror: bool):
+    scene = layout_of(layout_rows, mirror)
+    tracks, final = {}, {}
+    for name in (*scene.names, "Target"):
+        xz = _xz(frames, BODIES[name], mirror)
+        xz = xz[~np.isnan(xz).any(axis=1)]
+        if len(xz):
+            tracks[name] = xz
+            final[name] = xz[-1]
+    inp = LayoutInput(
+        hand=_xz(frames, "hand", mirror),
+        elbow=_xz(frames, "elbow", mirror),
+        shoulder=_xz(frames, "shoulder", mirror),
+        time=frames.column("time").to_numpy(),
+        scene=scene,
+        objects=tracks,
+        log=_events(log),
+    )
+    return inp, final
+
+
+def _events(log: list[dict]) -> tuple[Event, ...]:
+    return tuple(
+        Event(
+            e["start_time"],
+            e["end_time"],
+            e["dominant_object"],
+            e["non_dominant_object"],
+            e["interaction_type"],
+        )
+        for e in sorted(log, key=lambda e: e["event"])
+    )
 
 
 def _runs(values: np.ndarray):
@@ -122,16 +226,7 @@ def _trial_input(frames: pa.Table, layout: list[dict], log: list[dict], mirror: 
         xz = xz[~np.isnan(xz).any(axis=1)]  # an object file may be one row short
         tracks[name] = xz
         final[name] = xz[-1]
-    events = tuple(
-        Event(
-            e["start_time"],
-            e["end_time"],
-            e["dominant_object"],
-            e["non_dominant_object"],
-            e["interaction_type"],
-        )
-        for e in sorted(log, key=lambda e: e["event"])
-    )
+    events = _events(log)
     inp = TrialInput(
         hand=_xz(frames, "hand", mirror),
         elbow=_xz(frames, "elbow", mirror),

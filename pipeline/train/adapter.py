@@ -13,6 +13,9 @@ from pipeline.train import store
 from pipeline.train.learners import MODELS
 
 
+FAR_TOL = 1e-6  # |score - intercept| below which an RBF SVM answers from no data
+
+
 class TrainedModels:
     """Loads the six model files of a fold folder and answers the planner's questions.
 
@@ -40,6 +43,18 @@ class TrainedModels:
         with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
             scores = model.decision_function(features)
         return (scores > 0).astype(int), scores
+
+    def far(self, name: str, features: np.ndarray) -> np.ndarray:
+        """(k,) bool: rows of `features` so far from the learner's training data that its RBF
+        SVM answers with its constant (every kernel term underflows: the score equals the
+        intercept within FAR_TOL)."""
+        if len(features) == 0:
+            return np.zeros(0, bool)
+        model = self._m["path" if name == "path" else name]
+        with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
+            scores = model.decision_function(features)
+        intercept = float(model[-1].intercept_[0])
+        return np.abs(scores - intercept) < FAR_TOL
 
     def gaps(self, features):
         return self._binary("gap", features)
