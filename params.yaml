@@ -20,10 +20,12 @@ ingest:
   mcap_zstd_level: 1
 
 segment:
-  # reference: the authors' code, quirks included; corrected: plain bugs fixed (docs/decisions.md)
+  # reference: the authors' code, quirks included; corrected: plain bugs fixed; general: the
+  # corrected mode in the generalised model (any layout, every block) (docs/decisions.md)
   modes:
     - reference
     - corrected
+    - general
   workers: 2
   # Demos drawn in logs/segment.rrd, in rerun_mode.
   rerun_demos:

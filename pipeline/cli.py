@@ -57,7 +57,7 @@ def _segment(args: argparse.Namespace) -> int:
     for mode, r in report["modes"].items():
         print(
             f"segment [{mode}]: {report['demos']} demos, {r['segmented']} segmented, "
-            f"{r['rejected']} rejected {json.dumps(r['rejected_by_reason'])}",
+            f"{r['rejected']} rejected {json.dumps(r.get('rejected_by_reason', {}))}",
             file=sys.stderr,
         )
     print(f"segment: {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -27,7 +27,8 @@ from pydantic import (
 from pipeline.errors import ParamsError
 
 _TRIAL_REF = re.compile(r"^sub_\d{2}/T\d{3}$")
-MODES = ("reference", "corrected")
+MODES = ("reference", "corrected", "general")
+BLOCKS = ("practice", "structured", "unstructured")
 CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
 METHODS = ("hlp", "sto", "line")
 
@@ -35,7 +36,9 @@ Count = Annotated[StrictInt, Field(ge=1)]
 NonNegative = Annotated[StrictInt, Field(ge=0)]
 Workers = Annotated[StrictInt, Field(ge=1, le=256)]
 TrialRef = Annotated[StrictStr, Field(pattern=_TRIAL_REF.pattern)]
-Mode = Literal["reference", "corrected"]
+Mode = Literal["reference", "corrected", "general"]
+PaperMode = Literal["reference", "corrected"]
+Block = Literal["practice", "structured", "unstructured"]
 
 
 class _Section(BaseModel):
@@ -126,6 +129,9 @@ class TrainParams(_Section):
         mc_splits: Monte-Carlo validation splits per learner.
         path_max_rows: cap on the weighted training rows of Cc (its RBF SVM on all ~68k
             rows takes ~55 s a fit here); null trains on all of them.
+        general_blocks: the blocks whose demos the `general` mode's learners learn from
+            (Table I keeps the paper's protocol: reference and corrected learn from the
+            structured block only).
         gp_active_set: rows on which Ra's hyper-parameters are fitted.
         workers: worker processes (mode x fold jobs in parallel).
     """
@@ -137,6 +143,7 @@ class TrainParams(_Section):
     seed: NonNegative = 1
     mc_splits: Count = 5
     path_max_rows: Annotated[StrictInt, Field(ge=100)] | None = 20000
+    general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)] = BLOCKS
     gp_active_set: Count = 1000
     workers: Workers = 2
 
@@ -166,7 +173,7 @@ class DeployParams(_Section):
     ] = CONDITIONS
     scenes: Count = 6
     seed: NonNegative = 7
-    mode: Mode = "corrected"
+    mode: PaperMode = "corrected"
     fold: NonNegative = 0
     methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)] = METHODS  # type: ignore[valid-type]
     samples: Count = 16

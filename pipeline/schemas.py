@@ -186,6 +186,30 @@ DEMOS = pa.schema(
     ]
 )
 
+# The generalised model (mode `general`): one row per successful trial of every block.
+LAYOUT_DEMOS = pa.schema(
+    [
+        *_key_fields(),
+        _f("block", pa.string(), doc="practice | structured | unstructured", nullable=False),
+        _f("status", pa.string(), doc="segmented | rejected", nullable=False),
+        _f("reason_code", pa.string(), doc="why rejected; null when segmented"),
+        _f("reason", pa.string()),
+        _f("handedness", pa.string()),
+        _f("mirrored", pa.bool_(), doc="x negated (left-hander)"),
+        _f("n_samples", pa.int32()),
+        _f("goal", pa.int32(), doc="sample closest to the target"),
+        _f("rows", pa.int8(), doc="rows found between the start and the target"),
+        _f("row_depths", pa.list_(pa.float64()), unit=_M, doc="each row's depth along the reach"),
+        _f("decisions", pa.list_(pa.string()), doc="per row: gap | object"),
+        _f("elements", pa.list_(pa.string()), doc="per row: 'gap k' or the obstacle moved"),
+        _f("moved_objects", pa.list_(pa.string()), doc="every obstacle moved, by time"),
+        _f("through_obstacle", pa.list_(pa.int8()), doc="rows crossed over an unmoved obstacle"),
+        _f("n_keypoints", pa.int8()),
+        _f("l_se", pa.float64(), unit=_M, doc="mean shoulder-elbow length"),
+        _f("l_eh", pa.float64(), unit=_M, doc="mean elbow-hand length"),
+    ]
+)
+
 KEYPOINTS = pa.schema(
     [
         *_key_fields(),
@@ -307,6 +331,12 @@ SEGMENT_TABLES = {
     "examples_path": EXAMPLES_PATH,
     "examples_arm": EXAMPLES_ARM,
 }
+LAYOUT_TABLES = {**SEGMENT_TABLES, "demos": LAYOUT_DEMOS}
+
+
+def segment_tables(mode: str) -> dict[str, pa.Schema]:
+    """The segment stage's tables of a mode (the general mode's demos differ)."""
+    return LAYOUT_TABLES if mode == "general" else SEGMENT_TABLES
 
 
 # ---- train stage ----------------------------------------------------------------------------

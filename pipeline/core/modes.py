@@ -1,8 +1,9 @@
-"""The two modes of the pipeline, with every difference between them in one place.
+"""The modes of the pipeline, with every difference between them in one place.
 
 `reference` does what the authors' MATLAB code does, quirks included (hlp-reference.md §10);
-`corrected` fixes the quirks that are plain bugs. See docs/decisions.md for each switch and
-what it changes.
+`corrected` fixes the quirks that are plain bugs; `general` is the corrected mode in the
+generalised task-space model (`core.layout`: rows found from the objects, any layout, every
+block). See docs/decisions.md for each switch and what it changes.
 """
 
 from __future__ import annotations
@@ -26,11 +27,14 @@ class Quirks:
     consistent_test_features: bool  # Q40, Q11: test-time Cc/Cd features computed as in training
     mean_sweep_direction: bool  # Q9: sweep a link along its ends' mean motion, not the min angle
     paper_metric: bool  # Q32, Q29: E_n as the paper defines it, metrics per fold (not pooled)
+    general_layout: bool = False  # the generalised model (core.layout), every block
 
 
+_SWITCHES = len(dataclasses.fields(Quirks)) - 1
 MODES: dict[str, Quirks] = {
-    "reference": Quirks(*([False] * len(dataclasses.fields(Quirks)))),
-    "corrected": Quirks(*([True] * len(dataclasses.fields(Quirks)))),
+    "reference": Quirks(*([False] * _SWITCHES)),
+    "corrected": Quirks(*([True] * _SWITCHES)),
+    "general": Quirks(*([True] * _SWITCHES), general_layout=True),
 }
 
 

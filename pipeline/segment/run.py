@@ -21,23 +21,32 @@ import pyarrow.parquet as pq
 from pipeline import parallel, schemas
 from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
-from pipeline.demos import demo_trials, participant_demos
+from pipeline.demos import demo_trials, participant_demos, participant_layout_demos
 from pipeline.params import SegmentParams
-from pipeline.segment.tables import add_demo, new_tables
+from pipeline.segment.tables import add_demo, add_layout_demo, new_tables
 
 
 def segment_participant(
     ingest_dir: str, participant: str, trials: list[dict], modes: tuple[str, ...]
 ) -> dict[str, dict[str, pa.Table]]:
-    """Segment one participant's demos in every mode; tables per mode."""
+    """Segment one participant's demos in every mode; tables per mode. The paper's modes
+    take the structured block; the general mode every block."""
     out = {}
     plain = None
+    paper_trials = [r for r in trials if r["block"] == "structured"]
     for mode in modes:
         q = quirks(mode)
-        if q.mirror_left_handed and trials and trials[0]["handedness"] == "left":
-            demos = participant_demos(Path(ingest_dir), participant, trials, True)
+        if q.general_layout:
+            tables = new_tables(mode)
+            for demo in participant_layout_demos(Path(ingest_dir), participant, trials, True):
+                add_layout_demo(tables, demo)
+            out[mode] = {name: cols.table() for name, cols in tables.items()}
+            continue
+        trials_ = paper_trials
+        if q.mirror_left_handed and trials_ and trials_[0]["handedness"] == "left":
+            demos = participant_demos(Path(ingest_dir), participant, trials_, True)
         else:
-            plain = plain or participant_demos(Path(ingest_dir), participant, trials, False)
+            plain = plain or participant_demos(Path(ingest_dir), participant, trials_, False)
             demos = plain
         tables = new_tables()
         for demo in demos:
@@ -55,7 +64,9 @@ def run(
 ) -> dict:
     """Segment every demo of the ingest output in `ingest_dir`; return the report."""
     ingest_dir = Path(ingest_dir)
-    demos = demo_trials(ingest_dir).to_pylist()
+    general = any(quirks(m).general_layout for m in params.modes)
+    blocks = ("practice", "structured", "unstructured") if general else ("structured",)
+    demos = demo_trials(ingest_dir, blocks).to_pylist()
     by_participant: dict[str, list[dict]] = {}
     for row in demos:
         by_participant.setdefault(row["participant"], []).append(row)
@@ -69,17 +80,19 @@ def run(
         quiet=quiet,
     )
     results: dict[str, dict] = {job[1]: result for job, result in done}
-    report = {"demos": len(demos), "modes": {}}
+    structured = sum(r["block"] == "structured" for r in demos)
+    report = {"demos": structured, "demos_every_block": len(demos), "modes": {}}
     with atomic_dir(out_dir, "segment") as tmp:
         for mode in params.modes:
             (tmp / mode).mkdir()
             tables = {}
-            for name, schema in schemas.SEGMENT_TABLES.items():
+            for name, schema in schemas.segment_tables(mode).items():
                 parts = [results[p][mode][name] for p in sorted(results)]
                 table = pa.concat_tables(parts) if parts else schema.empty_table()
                 tables[name] = schemas.conform(table, schema, name)
                 pq.write_table(tables[name], tmp / mode / f"{name}.parquet")
-            report["modes"][mode] = mode_report(tables)
+            general_mode = quirks(mode).general_layout
+            report["modes"][mode] = (layout_report if general_mode else mode_report)(tables)
         (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
         headline = {
             m: {"segmented": r["segmented"], "rejected": r["rejected"]}
@@ -95,6 +108,43 @@ def _counts(table: pa.Table, column: str) -> dict:
             Counter(table.column(column).to_pylist()).items(), key=lambda kv: (-kv[1], str(kv[0]))
         )
     )
+
+
+def layout_report(t: dict[str, pa.Table]) -> dict:
+    """Counts of the general mode: per block, segmented and rejected demos, rows found,
+    moved obstacles; example counts."""
+    demos = t["demos"].to_pandas()
+    seg = demos[demos["status"] == "segmented"]
+    per_block = {}
+    for block, g in demos.groupby("block"):
+        s = g[g["status"] == "segmented"]
+        per_block[block] = {
+            "demos": len(g),
+            "segmented": len(s),
+            "rejected_by_reason": g.loc[g["status"] == "rejected", "reason_code"]
+            .value_counts()
+            .to_dict(),
+            "rows": {int(k): int(v) for k, v in s["rows"].value_counts().sort_index().items()},
+            "moved_objects": {
+                int(k): int(v)
+                for k, v in s["moved_objects"].map(len).value_counts().sort_index().items()
+            },
+        }
+    return {
+        "segmented": len(seg),
+        "rejected": int((demos["status"] == "rejected").sum()),
+        "per_block": per_block,
+        "examples": {
+            name: {"rows": t[name].num_rows}
+            for name in (
+                "examples_gap",
+                "examples_object",
+                "examples_direction",
+                "examples_path",
+                "examples_arm",
+            )
+        },
+    }
 
 
 def mode_report(t: dict[str, pa.Table]) -> dict:

@@ -9,11 +9,12 @@ import pyarrow as pa
 
 from pipeline import schemas
 from pipeline.core import examples as ex
+from pipeline.core import layout_segmentation as ls
 from pipeline.core import taskspace as ts
 from pipeline.core.geometry import BLOCKS
 from pipeline.core.modes import Quirks
 from pipeline.core.segmentation import Rejected, Segmentation, segment_trial
-from pipeline.demos import Demo
+from pipeline.demos import Demo, LayoutDemo
 
 
 class Columns:
@@ -41,8 +42,8 @@ class Columns:
         return pa.Table.from_arrays(arrays, schema=self.schema)
 
 
-def new_tables() -> dict[str, Columns]:
-    return {name: Columns(schema) for name, schema in schemas.SEGMENT_TABLES.items()}
+def new_tables(mode: str = "reference") -> dict[str, Columns]:
+    return {name: Columns(schema) for name, schema in schemas.segment_tables(mode).items()}
 
 
 def add_demo(tables: dict[str, Columns], demo: Demo, quirks: Quirks) -> None:
@@ -93,17 +94,7 @@ def add_demo(tables: dict[str, Columns], demo: Demo, quirks: Quirks) -> None:
             label=labels,
             **dict(zip(ts.OBJECT_FEATURES, f.T, strict=True)),
         )
-    for d in directions:
-        tables["examples_direction"].add(
-            1,
-            **keys,
-            object=d.obj,
-            hand_dir=d.hand_dir,
-            target_dir=d.target_dir,
-            label=d.label,
-            overlaps_block=d.overlaps_any_block,
-            **{f"free_{b}": float(v) for b, v in zip(BLOCKS, d.free, strict=True)},
-        )
+    _add_directions(tables["examples_direction"], keys, directions)
     features, labels = path
     ii, jj = np.meshgrid(np.arange(1, 8), np.arange(1, 8), indexing="ij")
     tables["examples_path"].add(
@@ -114,9 +105,26 @@ def add_demo(tables: dict[str, Columns], demo: Demo, quirks: Quirks) -> None:
         label=labels.ravel(),
         **dict(zip(ts.PATH_FEATURES, features.reshape(49, 4).T, strict=True)),
     )
-    cur, dist, direction, nxt = ex.arm_examples(seg, quirks)
+    _add_arm(tables["examples_arm"], keys, *ex.arm_examples(seg, quirks))
+
+
+def _add_directions(cols: Columns, keys: dict, directions) -> None:
+    for d in directions:
+        cols.add(
+            1,
+            **keys,
+            object=d.obj,
+            hand_dir=d.hand_dir,
+            target_dir=d.target_dir,
+            label=d.label,
+            overlaps_block=d.overlaps_any_block,
+            **{f"free_{b}": float(v) for b, v in zip(BLOCKS, d.free, strict=True)},
+        )
+
+
+def _add_arm(cols: Columns, keys: dict, cur, dist, direction, nxt) -> None:
     n = len(direction)
-    tables["examples_arm"].add(
+    cols.add(
         n,
         **keys,
         k=np.arange(1, n + 1),
@@ -185,3 +193,76 @@ def _add_keypoints(cols: Columns, keys: dict, seg: Segmentation, inp) -> None:
         disp_x=disp[:, 0],
         disp_z=disp[:, 1],
     )
+
+
+def add_layout_demo(tables: dict[str, Columns], demo: LayoutDemo) -> None:
+    """Segment one demo in the generalised model and append its rows to every table."""
+    keys = {"participant": demo.participant, "trial": demo.trial}
+    row = {name: None for name in schemas.LAYOUT_DEMOS.names}
+    row.update(keys, block=demo.block, handedness=demo.handedness, status="rejected")
+    row["mirrored"] = demo.handedness == "left"
+    rejected = demo.rejected
+    if demo.inp is not None:
+        row["n_samples"] = len(demo.inp.hand)
+        try:
+            seg = ls.segment(demo.inp)
+            scene = demo.inp.scene
+            directions = ls.direction_examples(seg, scene, demo.final_positions)
+        except Rejected as exc:
+            rejected = exc
+    if rejected is not None:
+        row.update(reason_code=rejected.code, reason=str(rejected))
+        tables["demos"].add(1, **row)
+        return
+    row.update(
+        status="segmented",
+        goal=seg.goal,
+        rows=scene.rows,
+        row_depths=[float(v) for v in scene.row_v],
+        decisions=list(seg.decisions),
+        elements=[
+            scene.names[e] if d == "object" else f"gap {e + 1}"
+            for d, e in zip(seg.decisions, seg.elements, strict=True)
+        ],
+        moved_objects=[scene.names[k] for k in seg.moved],
+        through_obstacle=list(seg.through_obstacle),
+        n_keypoints=len(seg.keypoints),
+        l_se=seg.lengths.l_se,
+        l_eh=seg.lengths.l_eh,
+    )
+    tables["demos"].add(1, **row)
+    _add_keypoints(tables["keypoints"], keys, seg, demo.inp)
+    gap = ls.gap_examples(seg, scene)
+    if gap is not None:
+        f, labels = gap
+        tables["examples_gap"].add(
+            len(labels),
+            **keys,
+            gap=np.arange(1, len(labels) + 1),
+            label=labels,
+            **dict(zip(ts.GAP_FEATURES, f.T, strict=True)),
+        )
+    obj = ls.object_examples(seg, scene)
+    if obj is not None:
+        index, f, labels = obj
+        tables["examples_object"].add(
+            len(labels),
+            **keys,
+            object_index=index + 1,
+            object=[scene.names[k] for k in index],
+            label=labels,
+            **dict(zip(ts.OBJECT_FEATURES, f.T, strict=True)),
+        )
+    _add_directions(tables["examples_direction"], keys, directions)
+    for features, labels in ls.path_examples(seg, scene):
+        n1, n2 = labels.shape
+        ii, jj = np.meshgrid(np.arange(1, n1 + 1), np.arange(1, n2 + 1), indexing="ij")
+        tables["examples_path"].add(
+            n1 * n2,
+            **keys,
+            i=ii.ravel(),
+            j=jj.ravel(),
+            label=labels.ravel(),
+            **dict(zip(ts.PATH_FEATURES, features.reshape(-1, 4).T, strict=True)),
+        )
+    _add_arm(tables["examples_arm"], keys, *ls.arm_examples(seg))

@@ -12,7 +12,6 @@ from pipeline.train import learners as L
 from pipeline.train import store
 from pipeline.train.learners import MODELS
 
-
 FAR_TOL = 1e-6  # |score - intercept| below which an RBF SVM answers from no data
 
 
