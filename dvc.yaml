@@ -49,6 +49,8 @@ stages:
     - pipeline/core/arm.py
     - pipeline/core/examples.py
     - pipeline/core/geometry.py
+    - pipeline/core/layout.py
+    - pipeline/core/layout_segmentation.py
     - pipeline/core/modes.py
     - pipeline/core/segmentation.py
     - pipeline/core/taskspace.py
@@ -67,6 +69,7 @@ stages:
     outs:
     - data/segmented/reference
     - data/segmented/corrected
+    - data/segmented/general
     - logs/segment.rrd
     - data/segmented/report.json:
         cache: false
@@ -78,6 +81,7 @@ stages:
     deps:
     - data/segmented/reference
     - data/segmented/corrected
+    - data/segmented/general
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
@@ -111,22 +115,17 @@ stages:
     - data/ingested/trials.parquet
     - data/segmented/reference
     - data/segmented/corrected
+    - data/segmented/general
     - models
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
-    - pipeline/core/__init__.py
-    - pipeline/core/arm.py
-    - pipeline/core/geometry.py
-    - pipeline/core/metric.py
-    - pipeline/core/modes.py
-    - pipeline/core/planner.py
-    - pipeline/core/segmentation.py
-    - pipeline/core/taskspace.py
+    - pipeline/core
     - pipeline/dataset.py
     - pipeline/demos.py
     - pipeline/errors.py
     - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/generalisation.py
     - pipeline/evaluate/planning.py
     - pipeline/evaluate/run.py
     - pipeline/evaluate/view.py
@@ -158,8 +157,16 @@ stages:
         cache: false
     - reports/table1.json:
         cache: false
+    - reports/generalisation.md:
+        cache: false
+    - reports/generalisation.json:
+        cache: false
+    - reports/generalisation.png:
+        cache: false
     metrics:
     - reports/table1_metrics.json:
+        cache: false
+    - reports/generalisation_metrics.json:
         cache: false
     plots:
     - reports/confusion_reference.csv:

@@ -44,6 +44,12 @@ train:
   mc_splits: 5
   # Cc's RBF SVM on all ~68k rows takes ~55 s a fit; its training set is capped (null: all)
   path_max_rows: 20000
+  # The blocks whose demos the general mode's learners learn from (Table I's modes, reference
+  # and corrected, learn from the structured block only, the paper's protocol).
+  general_blocks:
+    - practice
+    - structured
+    - unstructured
   gp_active_set: 1000
   workers: 2
 

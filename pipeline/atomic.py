@@ -107,10 +107,15 @@ def check_folder(path: str | Path, option: str) -> Path:
 
 
 def _writable(path: Path, shown, option: str = "--out") -> None:
+    """OutputError unless `path`'s folder exists and is writable or can be made in its
+    nearest existing ancestor; nothing is created (a refused run leaves no folders)."""
     parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{option} {shown}: cannot write in {parent}: a file, not a folder")
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{path.name}.probe-"):
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".hlp-probe-"):
             pass
     except OSError as exc:
         raise OutputError(f"{option} {shown}: cannot write in {parent} ({exc.strerror})") from None

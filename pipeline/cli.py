@@ -112,11 +112,22 @@ def _evaluate(args: argparse.Namespace) -> int:
         from pipeline.evaluate.view import save_recording
 
         save_recording(args.rrd, args.ingest, args.segmented, args.models, modes[0], 4)
-    for mode, r in report["modes"].items():
+    for mode, r in report.get("modes", {}).items():
         t = r["table1"]
         print(
             f"evaluate [{mode}]: "
             + ", ".join(f"{k} {v['mean']:.3f}±{v['std']:.3f}" for k, v in t.items()),
+            file=sys.stderr,
+        )
+    for block, entry in report.get("generalisation", {}).get("blocks", {}).items():
+        m = entry["methods"]
+        print(
+            f"evaluate [general {block}]: planned {m['hlp']['planned']}/{entry['trials']}, "
+            + ", ".join(
+                f"{name} s_HLP {r['s_hlp']:.3f} exact {r['exact']:.3f}"
+                for name, r in m.items()
+                if r["s_hlp"] is not None
+            ),
             file=sys.stderr,
         )
     print(f"evaluate: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -165,7 +176,11 @@ def _plan(args: argparse.Namespace) -> int:
     from pipeline.evaluate.scene_file import plan_scene_file
 
     print(
-        json.dumps(plan_scene_file(args.scene, args.models, args.mode), indent=2, allow_nan=False)
+        json.dumps(
+            plan_scene_file(args.scene, args.models or f"models/{args.mode}/fold_0", args.mode),
+            indent=2,
+            allow_nan=False,
+        )
     )
     return 0
 
@@ -253,15 +268,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="print the HLP plan of one scene (JSON) as JSON")
     p.add_argument("scene", help="scene file, see docs/scene-format.md")
-    p.add_argument("--models", default="models/reference/fold_0", help="a fold's model folder")
-    p.add_argument("--mode", default="reference", help="reference | corrected")
+    p.add_argument(
+        "--models", default=None, help="a fold's model folder (default: models/<mode>/fold_0)"
+    )
+    p.add_argument(
+        "--mode",
+        default="reference",
+        help="reference | corrected (the lab's two rows) | general (any layout)",
+    )
     p.set_defaults(func=_plan)
 
     p = sub.add_parser("view", help="open (or --save) a rerun recording of one segmented demo")
     p.add_argument("participant", help="e.g. sub_01")
     p.add_argument("trial", help="e.g. 25 or T025")
     p.add_argument("--in", dest="inp", default="data/ingested", help="ingest output folder")
-    p.add_argument("--mode", default="reference", help="reference | corrected")
+    p.add_argument(
+        "--mode",
+        default="reference",
+        help="reference | corrected (structured trials) | general (any block, found rows)",
+    )
     p.add_argument("--save", default=None, help="write FILE.rrd instead of opening a viewer")
     p.set_defaults(func=_view)
     return parser

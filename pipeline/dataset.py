@@ -67,6 +67,7 @@ OUTCOMES = frozenset(
 )
 # block_num in trial_results.csv -> block name
 BLOCKS: dict[int, str] = {1: "practice", 2: "structured", 3: "unstructured"}
+BLOCK_NAMES = tuple(BLOCKS.values())  # every block, in order: the general mode's
 
 PARTICIPANT_RE = re.compile(r"^sub_\d{2}$")
 TRIAL_DIR_RE = re.compile(r"^T(\d{3})$")

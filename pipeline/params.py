@@ -24,11 +24,11 @@ from pydantic import (
     field_validator,
 )
 
+from pipeline.dataset import BLOCK_NAMES
 from pipeline.errors import ParamsError
 
 _TRIAL_REF = re.compile(r"^sub_\d{2}/T\d{3}$")
 MODES = ("reference", "corrected", "general")
-BLOCKS = ("practice", "structured", "unstructured")
 CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
 METHODS = ("hlp", "sto", "line")
 
@@ -143,7 +143,7 @@ class TrainParams(_Section):
     seed: NonNegative = 1
     mc_splits: Count = 5
     path_max_rows: Annotated[StrictInt, Field(ge=100)] | None = 20000
-    general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)] = BLOCKS
+    general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)] = BLOCK_NAMES
     gp_active_set: Count = 1000
     workers: Workers = 2
 

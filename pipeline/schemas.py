@@ -377,7 +377,15 @@ def _eval_fields() -> list[pa.Field]:
         "config_count",
         "candidate_paths",
     )
-    strings = ("mode", "interaction", "human_row1", "human_row2", "plan_row1", "plan_row2")
+    strings = (
+        "mode",
+        "block",
+        "interaction",
+        "human_row1",
+        "human_row2",
+        "plan_row1",
+        "plan_row2",
+    )
     floats = {
         "s_hlp": "1",
         "s_hlp_reference": "1",
@@ -392,9 +400,35 @@ def _eval_fields() -> list[pa.Field]:
         *(_f(n, pa.int16()) for n in ints),
         *(_f(n, pa.string()) for n in strings),
         *(_f(n, pa.float64(), unit=u) for n, u in floats.items()),
+        *_general_fields(),
     ]
 
 
+def _general_fields() -> list[pa.Field]:
+    """The generalised model's columns (mode `general`, any number of rows; null for the
+    two-row modes except method, which is `hlp` for them)."""
+    return [
+        _f(
+            "method",
+            pa.string(),
+            doc="hlp | line (straight-line rule) | random (valid plan) | hlp_oracle (diagnostic)",
+        ),
+        _f("rows", pa.int16(), doc="rows found"),
+        _f("human", pa.string(), doc="per row the person's element, ' > '-joined"),
+        _f("plan", pa.string(), doc="per row the plan's element, ' > '-joined"),
+        _f("i_d", pa.float64(), unit="1", doc="mean over rows of D_n"),
+        _f("i_e", pa.float64(), unit="1", doc="mean over rows of E_n"),
+        _f("exact", pa.bool_(), doc="the plan moves exactly the obstacles the person moved"),
+        _f("jaccard", pa.float64(), unit="1", doc="|moved by both| / |by either| (1: none)"),
+        _f("moved_human", pa.int16(), doc="obstacles the person moved"),
+        _f("moved_plan", pa.int16(), doc="obstacles the plan moves"),
+        _f("ood_rows", pa.int16(), doc="rows whose every score was far from the data"),
+    ]
+
+
+# One row per evaluated trial, mode, fold and method (hlp evaluate, data/evaluated/
+# trials.parquet): the two-row modes on the structured block (Table I), and the general
+# mode on every block beside its two baselines (reports/generalisation.md).
 EVAL_TRIALS = pa.schema(_eval_fields())
 
 # One row per robot scene and method (hlp deploy, data/deployed/results.parquet).

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.params import IngestParams
+from pipeline.params import MODES, IngestParams
 
 REPO = Path(__file__).resolve().parents[1]
 DATASET_DIR = Path(os.environ.get("HLP_DATASET", REPO.parent / "shared" / "data"))
@@ -124,10 +124,11 @@ SMALL_TRAIN = dict(
 
 @pytest.fixture(scope="session")
 def sample_models(sample_segment, tmp_path_factory) -> Path:
-    """Models trained on the sample (5 participants, 4/1 splits, 2 folds, small caps)."""
+    """Models of every mode trained on the sample (5 participants, 4/1 splits, 2 folds,
+    small caps)."""
     from pipeline.params import TrainParams
     from pipeline.train.run import run
 
     out = tmp_path_factory.mktemp("models") / "models"
-    run(TrainParams(**SMALL_TRAIN), sample_segment, out, ("reference", "corrected"), quiet=True)
+    run(TrainParams(**SMALL_TRAIN), sample_segment, out, MODES, quiet=True)
     return out

@@ -183,7 +183,7 @@ def test_unknown_participant(small_tree, tmp_path):
             lambda p: (p / "fake.zip").write_text("not a zip") and p / "fake.zip",
             "neither a folder nor a zip",
         ),
-        (lambda p: p, "holds no dataset"),
+        (lambda p: (p / "empty").mkdir() or p / "empty", "holds no dataset"),
     ],
 )
 def test_unusable_source_exits_with_one_line(tmp_path, capsys, make, message):

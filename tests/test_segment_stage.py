@@ -90,7 +90,17 @@ def test_view_saves_one_demo_and_names_valid_choices(sample_ingest, tmp_path, ca
     err = capsys.readouterr().err
     assert "participant 'sub_31' has no demos; found: sub_01, sub_02" in err
     assert main(["view", "sub_01", "4", "--in", str(sample_ingest), "--save", str(out)]) == 2
-    assert "not a structured success" in capsys.readouterr().err
+    assert "not a success of the structured block" in capsys.readouterr().err
+
+
+def test_view_general_mode_draws_the_found_rows_of_a_practice_trial(sample_ingest, tmp_path):
+    out = tmp_path / "v.rrd"
+    args = ["view", "sub_01", "T004", "--in", str(sample_ingest), "--mode", "general"]
+    assert main([*args, "--save", str(out)]) == 0
+    summary = rerun_io.summarize(out)
+    rows = sorted(k for k in summary if k.startswith("trials/sub_01_T004/rows/"))
+    assert rows == ["trials/sub_01_T004/rows/row_1", "trials/sub_01_T004/rows/row_2"]
+    assert "trials/sub_01_T004/keypoints" in summary
 
 
 def _broken_copy(sample_ingest, tmp_path, edit_objects=None, edit_frames=None):

@@ -91,13 +91,14 @@ def direction_blocks(rect_bl: np.ndarray, alpha: float = ALPHA) -> np.ndarray:
 
 
 def free_fractions(rect_bl: np.ndarray, occluders_bl: np.ndarray) -> np.ndarray:
-    """Free fraction of each direction block of one object (§3.6), shape (8,).
+    """Free fraction of each direction block of an object (§3.6), shape (8,) for one BL
+    rectangle (4,), (n, 8) for n of them.
 
     free_b = (area(b) - sum_o area(b, o)) / area(b); overlaps are summed, not unioned.
     """
-    blocks = direction_blocks(rect_bl)  # (8, 4)
-    occ = area(blocks[:, None, :], np.asarray(occluders_bl)[None, :, :]).sum(axis=1)
-    full = blocks[:, 2] * blocks[:, 3]
+    blocks = direction_blocks(rect_bl)  # (..., 8, 4)
+    occ = area(blocks[..., :, None, :], np.asarray(occluders_bl)).sum(axis=-1)
+    full = blocks[..., 2] * blocks[..., 3]
     return (full - occ) / full
 
 

@@ -262,18 +262,19 @@ def object_features(scene: Layout, hand=None) -> np.ndarray:
     d_s, d_t, th_s, th_t = _polar(scene, scene.obstacles_c[:, :2], hand)
     size = np.hypot(scene.obstacles_c[:, 2], scene.obstacles_c[:, 3]) / ts.DIAG_T
     occ = _occluders_bl(scene)
-    free = np.array([g.free_fractions(r, occ).mean() for r in scene.obstacles_bl])
+    free = g.free_fractions(scene.obstacles_bl, occ).mean(axis=-1)
     ou = scene.obstacle_u()
     t_u = scene.reach.to_reach(scene.target)[0]
     overlap = g.ovl(ou[:, 0], ou[:, 1], t_u - ts.TARGET_SIZE / 2, t_u + ts.TARGET_SIZE / 2)
     return np.column_stack([d_s, d_t, size, th_s, th_t, free, overlap / ts.DIAG_T])
 
 
-def direction_free(scene: Layout, index: int) -> np.ndarray:
-    """Cd's free fractions (8,) of obstacle `index` (the target and the other obstacles
-    occlude, and the walls)."""
+def direction_free(scene: Layout, index: int | None = None) -> np.ndarray:
+    """Cd's free fractions (8,) of obstacle `index`, (n, 8) of every obstacle if None (the
+    target and the other obstacles occlude, and the walls)."""
     occ = np.vstack([scene.target_bl, _occluders_bl(scene)])
-    return g.free_fractions(scene.obstacles_bl[index], occ)
+    rects = scene.obstacles_bl if index is None else scene.obstacles_bl[index]
+    return g.free_fractions(rects, occ)
 
 
 def path_occluders(scene: Layout) -> np.ndarray:

@@ -28,7 +28,7 @@ from pipeline.core import arm
 from pipeline.core import geometry as g
 from pipeline.core import layout as lay
 from pipeline.core.modes import Quirks
-from pipeline.core.planner import Element, Models, Step, _arm_along, new_location
+from pipeline.core.planner import Element, Models, Step, arm_collisions, arm_steps, new_location
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,6 +40,8 @@ class LayoutPlan:
         moved: obstacle indices the plan moves.
         ood_rows: rows planned by the straight-line rule because every score was the
             far-from-data constant.
+        alternatives: the element paths the choice was made among (the beam's best `top`),
+            the chosen one first.
     """
 
     steps: tuple[Step, ...]
@@ -49,6 +51,7 @@ class LayoutPlan:
     ood_rows: tuple[int, ...]
     collision: float
     candidate_paths: int
+    alternatives: tuple[tuple[Element, ...], ...] = ()
 
 
 def _accepted(labels, scores, idx) -> np.ndarray:
@@ -58,9 +61,9 @@ def _accepted(labels, scores, idx) -> np.ndarray:
     return ok if len(ok) else idx[[int(np.argmax(scores[idx]))]]
 
 
-def _far(models, name: str, features: np.ndarray) -> np.ndarray:
+def _far(models, name: str, scores: np.ndarray) -> np.ndarray:
     far = getattr(models, "far", None)
-    return far(name, features) if far is not None else np.zeros(len(features), bool)
+    return far(name, scores) if far is not None else np.zeros(len(scores), bool)
 
 
 def row_candidates(scene: lay.Layout, models: Models, min_gap_width: float = 0.0):
@@ -68,7 +71,7 @@ def row_candidates(scene: lay.Layout, models: Models, min_gap_width: float = 0.0
     gap_f, obj_f = lay.gap_features(scene), lay.object_features(scene)
     gap_labels, gap_scores = models.gaps(gap_f)
     obj_labels, obj_scores = models.objects(obj_f)
-    gap_far, obj_far = _far(models, "gap", gap_f), _far(models, "object", obj_f)
+    gap_far, obj_far = _far(models, "gap", gap_scores), _far(models, "object", obj_scores)
     out, ood = [], []
     for r in range(scene.rows):
         gaps, obstacles = scene.row_elements(r)
@@ -119,8 +122,9 @@ def best_paths(scene: lay.Layout, models: Models, candidates, beam: int) -> list
     return [(a, b, [candidates[r][i] for r, i in enumerate(path)]) for a, b, path in paths]
 
 
-def _segments(scene: lay.Layout, models: Models, elements: list[Element]):
-    """The segments of one path, new locations inserted (§8 step 3)."""
+def _segments(scene: lay.Layout, models: Models, elements: list[Element], free: np.ndarray):
+    """The segments of one path, new locations inserted (§8 step 3); `free` (n, 8) the
+    obstacles' direction-block free fractions."""
     segments = []
     start_c = np.array([*scene.start, 0.0, 0.0])
     hand = scene.start
@@ -131,9 +135,8 @@ def _segments(scene: lay.Layout, models: Models, elements: list[Element]):
             start_c, hand = e.rect_c, e.rect_c[:2]
             continue
         bl = scene.obstacles_bl[e.index]
-        free = lay.direction_free(scene, e.index)
         block = models.direction(
-            free, g.dir8(hand, bl[:2]) or "none", g.dir8(bl[:2], target_corner) or "none"
+            free[e.index], g.dir8(hand, bl[:2]) or "none", g.dir8(bl[:2], target_corner) or "none"
         )
         new_c = new_location(bl, block)
         segments.append(("object", scene.names[e.index], start_c, e.rect_c, True, block))
@@ -158,21 +161,25 @@ def plan_layout(
     candidates, ood = row_candidates(scene, models, min_gap_width)
     paths = best_paths(scene, models, candidates, beam)[:top]
     occluders = lay.path_occluders(scene)
+    free = lay.direction_free(scene) if len(scene.obstacles_c) else np.zeros((0, 8))
     estimated = [
-        _arm_along(
-            _segments(scene, models, elems),
+        arm_steps(
+            _segments(scene, models, elems, free),
             models,
             lengths,
             start_config,
             start_joints,
             occluders,
             quirks,
-            with_collision=len(paths) > 1,
         )
         for _, _, elems in paths
     ]
-    collisions = [c for _, c in estimated]
-    best = int(np.argmin(collisions)) if len(paths) > 1 else 0
+    collisions = (
+        arm_collisions([sweeps for _, sweeps in estimated], occluders, quirks)
+        if len(paths) > 1
+        else np.zeros(1)
+    )
+    best = int(np.argmin(collisions))
     elements = paths[best][2]
     return LayoutPlan(
         steps=tuple(estimated[best][0]),
@@ -182,4 +189,7 @@ def plan_layout(
         ood_rows=ood,
         collision=float(collisions[best]),
         candidate_paths=len(paths),
+        alternatives=tuple(
+            tuple(paths[k][2]) for k in [best, *(k for k in range(len(paths)) if k != best)]
+        ),
     )

@@ -216,11 +216,26 @@ def _arm_along(
     quirks: Quirks,
     with_collision: bool,
 ):
-    """Estimated configurations and joints per segment and the path's arm collision.
+    """Estimated configurations and joints per segment and the path's arm collision."""
+    steps, sweeps = arm_steps(segments, models, lengths, config, joints, occluders, quirks)
+    total = arm_collision(sweeps, occluders, quirks) if with_collision else 0.0
+    return steps, total
+
+
+def arm_steps(
+    segments,
+    models: Models,
+    lengths: arm.ArmLengths,
+    config,
+    joints,
+    occluders: np.ndarray,
+    quirks: Quirks,
+):
+    """(steps, sweeps): the estimated configuration and joints per segment, and per segment
+    the link sweep (old joints, new joints, which occluders count) for `arm_collision`.
 
     Occluders are removed cumulatively along the path (an object stops being an obstacle
-    from the segment that approaches it on); every link sweep of the path is then measured
-    in one batched lso call.
+    from the segment that approaches it on).
     """
     config = np.asarray(config, float)
     joints = {k: np.asarray(v, float) for k, v in joints.items()}
@@ -251,8 +266,7 @@ def _arm_along(
         )
         config, joints = new_config, new_joints
         start_is_object = end_is_object
-    total = arm_collision(sweeps, occluders, quirks) if with_collision else 0.0
-    return steps, total
+    return steps, sweeps
 
 
 LINKS = (("neck", "shoulder"), ("shoulder", "elbow"), ("elbow", "hand"))
@@ -270,6 +284,21 @@ def arm_collision(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> float:
     """
     if len(occluders_c) == 0 or not sweeps:
         return 0.0
+    return float(_link_sweeps(sweeps, occluders_c, quirks).sum())
+
+
+def arm_collisions(paths_sweeps: list, occluders_c: np.ndarray, quirks: Quirks) -> np.ndarray:
+    """`arm_collision` of several paths' sweeps in one batched lso call, shape (paths,)."""
+    counts = [len(s) * len(LINKS) for s in paths_sweeps]
+    if len(occluders_c) == 0 or not sum(counts):
+        return np.zeros(len(paths_sweeps))
+    values = _link_sweeps([s for sweeps in paths_sweeps for s in sweeps], occluders_c, quirks)
+    ends = np.cumsum(counts)
+    return np.array([values[e - c : e].sum() for c, e in zip(counts, ends, strict=True)])
+
+
+def _link_sweeps(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> np.ndarray:
+    """lso of every link sweep of `sweeps`, shape (segments * 3,)."""
     p_i, p_f, theta, r_end, include = [], [], [], [], []
     for old, new, keep in sweeps:
         for a, b in LINKS:
@@ -283,7 +312,7 @@ def arm_collision(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> float:
             p_i.append(old[a])
             p_f.append(old[b])
             include.append(keep)
-    values = g.lso_batch(
+    return g.lso_batch(
         np.array(p_i),
         np.array(p_f),
         LINK_BAND,
@@ -293,4 +322,3 @@ def arm_collision(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> float:
         flip=True,
         include=np.array(include),
     )
-    return float(values.sum())

@@ -230,7 +230,7 @@ def object_features(scene: Scene, hand: np.ndarray | None = None) -> np.ndarray:
     d_s, d_t, th_s, th_t = _polar_features(c, hand, scene.target_c[:2])
     size = np.hypot(scene.obstacles_c[:, 2], scene.obstacles_c[:, 3]) / DIAG_T
     occ = np.vstack([scene.obstacles_bl, walls_bl()])
-    free = np.array([g.free_fractions(r, occ).mean() for r in scene.obstacles_bl])
+    free = g.free_fractions(scene.obstacles_bl, occ).mean(axis=-1)
     bl, t = scene.obstacles_bl, scene.target_bl
     overlap = g.ovl(bl[:, 0], bl[:, 0] + bl[:, 2], t[0], t[0] + t[2]) / DIAG_T
     return np.column_stack([d_s, d_t, size, th_s, th_t, free, overlap])

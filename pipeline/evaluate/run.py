@@ -1,8 +1,10 @@
-"""The evaluate stage: plan the held-out participants' demos, score them, regenerate Table I.
+"""The evaluate stage: plan the held-out participants' demos, score them, regenerate Table I
+and the generalisation report.
 
 Outputs:
     <out>/trials.parquet                per-trial decisions, D_n, E_n, s_HLP, accuracies, timing
-    <reports>/table1.json, table1.md    Table I, both modes, the paper's values beside them
+    <reports>/table1.json, table1.md    Table I, the two-row modes, the paper's values beside them
+    <reports>/generalisation.json/.md/.png  the general mode on every block, with baselines
     <reports>/s_hlp_by_participant.csv/.png   mean s_HLP per held-out participant and mode
     <reports>/confusion_<mode>.csv/.png       human vs planned decision per row (DVC plot)
 """
@@ -26,6 +28,8 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
+from pipeline.evaluate import generalisation
+from pipeline.evaluate.generalisation import evaluate_general_fold
 from pipeline.evaluate.planning import evaluate_fold
 from pipeline.train.splits import fold_participants
 
@@ -139,12 +143,23 @@ def run(
         raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
     splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
     folds = int(max(splits.column("fold").to_pylist())) + 1
-    jobs = [
-        (str(ingest_dir), str(seg_dir), str(models_dir), m, k, fold_participants(splits, k, "test"))
-        for m in modes
-        for k in range(folds)
-    ]
+    table_modes = [m for m in modes if not quirks(m).general_layout]
+    general = len(table_modes) < len(modes)
+    test = [fold_participants(splits, k, "test") for k in range(folds)]
+    dirs = (str(ingest_dir), str(seg_dir), str(models_dir))
     rows: list[dict] = []
+    if general:  # the longest tasks first
+        jobs = [(*dirs, k, test[k]) for k in range(folds)]
+        for _, fold_rows in parallel.run_tasks(
+            evaluate_general_fold,
+            jobs,
+            workers=workers,
+            desc="generalise",
+            unit="fold",
+            quiet=quiet,
+        ):
+            rows += fold_rows
+    jobs = [(*dirs, m, k, test[k]) for m in table_modes for k in range(folds)]
     for _, fold_rows in parallel.run_tasks(
         evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
     ):
@@ -156,16 +171,34 @@ def run(
                 ("fold", "ascending"),
                 ("participant", "ascending"),
                 ("trial", "ascending"),
+                ("method", "ascending"),
             ]
         ),
         schemas.EVAL_TRIALS,
         "evaluated trials",
     )
     df = table.to_pandas()
-    report = table1_report(df, ingested.trials(ingest_dir).to_pandas(), seg_dir, modes, folds)
+    report = {}
+    if table_modes:
+        report = table1_report(
+            df[df["mode"].isin(table_modes)],
+            ingested.trials(ingest_dir).to_pandas(),
+            seg_dir,
+            table_modes,
+            folds,
+        )
+    if general:
+        demos = tables.read(Path(seg_dir) / "general" / "demos.parquet", schemas.LAYOUT_DEMOS)
+        report["generalisation"] = generalisation.report(
+            df[df["mode"] == "general"], demos.to_pandas(), test
+        )
     with atomic_dir(out_dir, "evaluate") as tmp:
         pq.write_table(table, tmp / "trials.parquet")
-    write_reports(report, df, modes, Path(reports_dir))
+    reports_dir = Path(reports_dir)
+    if table_modes:
+        write_reports(report, df[df["mode"].isin(table_modes)], table_modes, reports_dir)
+    if general:
+        generalisation.write(report["generalisation"], df[df["mode"] == "general"], reports_dir)
     return report
 
 

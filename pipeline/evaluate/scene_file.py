@@ -1,5 +1,8 @@
 """`hlp plan scene.json`: the documented scene format (docs/scene-format.md) to a plan.
 
+The two-row modes (reference, corrected) plan the lab's two rows; the general mode plans
+any layout, its rows found from the obstacles (`rows` of the file is not used there).
+
 The file is validated at the boundary (pydantic): UTF-8 JSON without NaN or Infinity,
 known keys only (the valid ones are listed), finite numbers of the right types, positive
 sizes and arm lengths, ordered table edges, every object, the target and the start on the
@@ -26,6 +29,8 @@ from pydantic import (
 )
 
 from pipeline.core import arm
+from pipeline.core import layout as lay
+from pipeline.core import layout_planner as lp
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan
@@ -157,9 +162,31 @@ def load_scene_file(path: str | Path) -> SceneFile:
         raise HlpError(f"{path}: {_message(exc)}") from None
 
 
+def _arm(f: SceneFile, start) -> tuple[arm.ArmLengths, np.ndarray, dict]:
+    lengths = arm.ArmLengths(float(f.arm.l_se), float(f.arm.l_eh))
+    _, config, joints = arm.start_state(start, f.arm.shoulder, f.arm.elbow, lengths)
+    return lengths, config, joints
+
+
+def read_layout(path: str | Path) -> tuple[lay.Layout, arm.ArmLengths, np.ndarray, dict]:
+    """A scene file as the general planner's inputs: (layout, arm lengths, start
+    configuration, start joints); any obstacles, rows found from them."""
+    f = load_scene_file(path)
+    left, right = float(f.table.left), float(f.table.right)
+    table_c = np.array([(left + right) / 2, ts.TABLE_C[1], right - left, ts.TABLE_C[3]])
+    scene = lay.layout(
+        [[o.x, o.z, o.width, o.depth] for o in f.obstacles],
+        [o.name or f"obstacle_{k}" for k, o in enumerate(f.obstacles)],
+        (f.target.x, f.target.z),
+        (f.start.x, f.start.z),
+        table_c,
+    )
+    return scene, *_arm(f, scene.start)
+
+
 def read_scene(path: str | Path) -> tuple[ts.Scene, arm.ArmLengths, np.ndarray, dict]:
-    """A scene file as the planner's inputs: (scene, arm lengths, start configuration,
-    start joints)."""
+    """A scene file as the two-row planner's inputs: (scene, arm lengths, start
+    configuration, start joints)."""
     f = load_scene_file(path)
     try:
         scene = ts.planning_scene(
@@ -172,10 +199,24 @@ def read_scene(path: str | Path) -> tuple[ts.Scene, arm.ArmLengths, np.ndarray, 
             f.table.right,
         )
     except ts.SceneError as exc:
-        raise HlpError(f"{path}: {exc}") from None
-    lengths = arm.ArmLengths(float(f.arm.l_se), float(f.arm.l_eh))
-    _, config, joints = arm.start_state(scene.start, f.arm.shoulder, f.arm.elbow, lengths)
-    return scene, lengths, config, joints
+        raise HlpError(f"{path}: {exc}; `--mode general` plans any layout") from None
+    return scene, *_arm(f, scene.start)
+
+
+def _keypoints(p: Plan | lp.LayoutPlan) -> list[dict]:
+    return [
+        {
+            "action": s.action,
+            "label": s.label,
+            "to": s.end_c[:2].tolist(),
+            "direction": s.direction,
+            "moved_to": s.moved_to,
+            "theta_sh": float(s.config[0]),
+            "theta_el": float(s.config[1]),
+            "joints": {k: v.tolist() for k, v in s.joints.items()},
+        }
+        for s in p.steps
+    ]
 
 
 def plan_to_dict(p: Plan) -> dict:
@@ -184,19 +225,40 @@ def plan_to_dict(p: Plan) -> dict:
         "elements": [
             {"kind": e.kind, "index": e.index, "rect_c": e.rect_c.tolist()} for e in p.elements
         ],
-        "keypoints": [
+        "keypoints": _keypoints(p),
+        "collision": p.collision,
+        "candidate_paths": p.candidate_paths,
+    }
+
+
+def layout_plan_to_dict(scene: lay.Layout, p: lp.LayoutPlan) -> dict:
+    """The general plan: the found rows, per row the decision and element, the obstacles
+    moved, the out-of-distribution flag and rows, the keypoints."""
+    rows = [
+        {
+            "depth": float(scene.row_v[r]),
+            "obstacles": [scene.names[i] for i in scene.row_elements(r)[1]],
+            "gaps": len(scene.row_elements(r)[0]),
+        }
+        for r in range(scene.rows)
+    ]
+    return {
+        "rows": rows,
+        "decisions": list(p.decisions),
+        "elements": [
             {
-                "action": s.action,
-                "label": s.label,
-                "to": s.end_c[:2].tolist(),
-                "direction": s.direction,
-                "moved_to": s.moved_to,
-                "theta_sh": float(s.config[0]),
-                "theta_el": float(s.config[1]),
-                "joints": {k: v.tolist() for k, v in s.joints.items()},
+                "row": r,
+                "kind": e.kind,
+                "index": e.index,
+                "name": scene.names[e.index] if e.kind == "object" else f"gap {e.index + 1}",
+                "rect_c": e.rect_c.tolist(),
             }
-            for s in p.steps
+            for r, e in enumerate(p.elements)
         ],
+        "moved": [scene.names[i] for i in p.moved],
+        "out_of_distribution": bool(p.ood_rows),
+        "ood_rows": [int(r) for r in p.ood_rows],
+        "keypoints": _keypoints(p),
         "collision": p.collision,
         "candidate_paths": p.candidate_paths,
     }
@@ -218,8 +280,15 @@ def plan_scene_file(path, models_dir, mode: str) -> dict:
         q = quirks(mode)
     except ValueError as exc:
         raise HlpError(str(exc)) from None
-    scene, lengths, config, joints = read_scene(path)
-    result = plan_to_dict(plan(scene, TrainedModels(models_dir, mode), lengths, config, joints, q))
+    models = TrainedModels(models_dir, mode)
+    if q.general_layout:
+        scene, lengths, config, joints = read_layout(path)
+        result = layout_plan_to_dict(
+            scene, lp.plan_layout(scene, models, lengths, config, joints, q)
+        )
+    else:
+        scene, lengths, config, joints = read_scene(path)
+        result = plan_to_dict(plan(scene, models, lengths, config, joints, q))
     if not _finite(result):
         raise HlpError(f"{path}: the plan holds a non-finite number (a degenerate scene?)")
     return result

@@ -1,9 +1,10 @@
 """The segment stage: every demonstration into keypoints and learner examples, per mode.
 
-Outputs under `out`, for each mode in params (`reference`, `corrected`):
-    <mode>/demos.parquet          one row per structured successful trial
+Outputs under `out`, for each mode in params (`reference`, `corrected`, `general`):
+    <mode>/demos.parquet          one row per structured successful trial (general: every
+                                  successful trial of every block, with its found rows)
     <mode>/keypoints.parquet      one row per keypoint of each segmented demo
-    <mode>/examples_{gap,object,direction,segment,arm}.parquet
+    <mode>/examples_{gap,object,direction,path,arm}.parquet
     report.json                   counts per mode (DVC metric)
 """
 
@@ -21,6 +22,7 @@ import pyarrow.parquet as pq
 from pipeline import parallel, schemas
 from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
+from pipeline.dataset import BLOCK_NAMES
 from pipeline.demos import demo_trials, participant_demos, participant_layout_demos
 from pipeline.params import SegmentParams
 from pipeline.segment.tables import add_demo, add_layout_demo, new_tables
@@ -65,7 +67,7 @@ def run(
     """Segment every demo of the ingest output in `ingest_dir`; return the report."""
     ingest_dir = Path(ingest_dir)
     general = any(quirks(m).general_layout for m in params.modes)
-    blocks = ("practice", "structured", "unstructured") if general else ("structured",)
+    blocks = BLOCK_NAMES if general else ("structured",)
     demos = demo_trials(ingest_dir, blocks).to_pylist()
     by_participant: dict[str, list[dict]] = {}
     for row in demos:

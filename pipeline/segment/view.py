@@ -19,11 +19,12 @@ import rerun.blueprint as rrb
 from pipeline import ingested, rerun_io
 from pipeline.core import arm
 from pipeline.core import examples as ex
+from pipeline.core import layout_segmentation as ls
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.segmentation import Rejected, segment_trial
-from pipeline.dataset import OBSTACLE_HEIGHT, TRIAL_DIR_RE, display_name
-from pipeline.demos import demo_trials, participant_demos
+from pipeline.dataset import BLOCK_NAMES, OBSTACLE_HEIGHT, TRIAL_DIR_RE, display_name
+from pipeline.demos import demo_trials, participant_demos, participant_layout_demos
 from pipeline.errors import HlpError
 
 
@@ -36,10 +37,8 @@ def parse_trial(text: str) -> int:
         raise HlpError(f"trial {text!r} is not a number like 25 or T025") from None
 
 
-def demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
-    """(TrialTracks, DemoOverlay) of one demo; HlpError naming the valid choices."""
-    ingest_dir = Path(ingest_dir)
-    demos = demo_trials(ingest_dir)
+def _demo_row(ingest_dir: Path, participant: str, trial: int, blocks: tuple[str, ...]) -> dict:
+    demos = demo_trials(ingest_dir, blocks)
     rows = demos.filter(pc.equal(demos["participant"], participant)).to_pylist()
     if not rows:
         found = sorted(set(demos.column("participant").to_pylist()))
@@ -47,8 +46,20 @@ def demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
     row = next((r for r in rows if r["trial"] == trial), None)
     if row is None:
         valid = " ".join(str(r["trial"]) for r in rows)
-        raise HlpError(f"{participant} trial {trial} is not a structured success; demos: {valid}")
+        raise HlpError(
+            f"{participant} trial {trial} is not a success of the {'/'.join(blocks)} block;"
+            f" demos: {valid}"
+        )
+    return row
+
+
+def demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
+    """(TrialTracks, DemoOverlay) of one demo; HlpError naming the valid choices."""
+    ingest_dir = Path(ingest_dir)
     q = quirks(mode)
+    if q.general_layout:
+        return _layout_demo_view(ingest_dir, participant, trial, mode)
+    row = _demo_row(ingest_dir, participant, trial, ("structured",))
     mirror = q.mirror_left_handed and row["handedness"] == "left"
     (demo,) = participant_demos(ingest_dir, participant, [row], mirror)
     try:
@@ -101,20 +112,6 @@ def _overlay(demo, seg, labels: dict[str, str], tracks) -> DemoOverlay:
         ]
     )
     hand = tracks.bodies["hand"]
-    names = {
-        "start": "start",
-        "gap": "",
-        "approach": "approach ",
-        "end_of_move": "end ",
-        "target": "target",
-    }
-    keypoints = []
-    for k in seg.keypoints:
-        element = display_name(k.element)
-        label = names[k.kind] + (element if k.kind in ("gap", "approach", "end_of_move") else "")
-        keypoints.append(
-            (f"{label} ({k.direction})" if k.kind != "start" else label, hand[k.sample], k.sample)
-        )
     lines = [f"**interaction** {list(seg.interaction)} (1: moved an object)", ""]
     for r in (1, 2):
         if seg.interaction[r - 1]:
@@ -133,13 +130,101 @@ def _overlay(demo, seg, labels: dict[str, str], tracks) -> DemoOverlay:
         arm.neck(demo.inp.shoulder, demo.inp.elbow),
     )
     chosen = tuple(g for g in seg.selected_gaps if g)
-    rows = tuple((f"row {k + 1}", table_y + 0.001, float(z)) for k, z in enumerate(scene.row_y))
-    return DemoOverlay(gaps, chosen, rows, tuple(keypoints), "\n".join(lines), config)
+    rows = tuple(
+        (f"row {k + 1}", table_y + 0.001, (ts.TABLE_LEFT, float(z)), (ts.TABLE_RIGHT, float(z)))
+        for k, z in enumerate(scene.row_y)
+    )
+    return DemoOverlay(gaps, chosen, rows, _keypoints(seg, hand), "\n".join(lines), config)
 
 
-def demo_refs(selection, ingest_dir: Path) -> list[tuple[str, int]]:
-    """Parse 'sub_01/T025' references, keeping those that are demos of this ingest output."""
-    demos = demo_trials(ingest_dir)
+def _keypoints(seg, hand: np.ndarray) -> tuple[tuple[str, np.ndarray, int], ...]:
+    names = {
+        "start": "start",
+        "gap": "",
+        "approach": "approach ",
+        "end_of_move": "end ",
+        "target": "target",
+    }
+    keypoints = []
+    for k in seg.keypoints:
+        element = display_name(k.element)
+        label = names[k.kind] + (element if k.kind in ("gap", "approach", "end_of_move") else "")
+        keypoints.append(
+            (f"{label} ({k.direction})" if k.kind != "start" else label, hand[k.sample], k.sample)
+        )
+    return tuple(keypoints)
+
+
+def _layout_demo_view(ingest_dir: Path, participant: str, trial: int, mode: str):
+    """A demo of any block in the generalised model: its found rows (lines across the table
+    along the reach), gaps, keypoints and every moved obstacle."""
+    row = _demo_row(ingest_dir, participant, trial, BLOCK_NAMES)
+    mirror = quirks(mode).mirror_left_handed and row["handedness"] == "left"
+    (demo,) = participant_layout_demos(ingest_dir, participant, [row], mirror)
+    try:
+        if demo.rejected is not None:
+            raise demo.rejected
+        seg = ls.segment(demo.inp)
+        directions = ls.direction_examples(seg, demo.inp.scene, demo.final_positions)
+    except Rejected as exc:
+        raise HlpError(f"{participant} T{trial:03d} is rejected in {mode} mode: {exc}") from None
+    tracks = _tracks(ingest_dir, participant, trial, mirror, row, mode)
+    scene = demo.inp.scene
+    table_y = next((r["y"] for r in tracks.layout if r["object"] == "TableTop"), 0.73)
+    box_y = table_y + OBSTACLE_HEIGHT / 2
+    gaps = np.array(
+        [[c[0], box_y, c[1], c[2], OBSTACLE_HEIGHT, c[3]] for c in scene.gaps_c]
+    ).reshape(-1, 6)
+    chosen = tuple(
+        int(e) + 1 for d, e in zip(seg.decisions, seg.elements, strict=True) if d == "gap"
+    )
+    rows = []
+    for r, depth in enumerate(scene.row_v):
+        gap_u = scene.gap_u[scene.gap_row == r]
+        lo, hi = (gap_u.min(), gap_u.max()) if len(gap_u) else (-0.1, 0.1)
+        a, b = (scene.reach.to_world(np.array([u, depth])) for u in (lo, hi))
+        rows.append((f"row {r + 1}", table_y + 0.001, tuple(a), tuple(b)))
+    labels = {d.obj: d.label for d in directions}
+    lines = [
+        f"**block** {row['block']}: {scene.rows} rows found from {len(scene.names)} obstacles; "
+        f"moved {', '.join(display_name(scene.names[k]) for k in seg.moved) or 'nothing'}",
+        "",
+    ]
+    for r, (d, e) in enumerate(zip(seg.decisions, seg.elements, strict=True)):
+        members = ", ".join(display_name(scene.names[i]) for i in scene.row_elements(r)[1])
+        if d == "object":
+            name = scene.names[e]
+            lines.append(
+                f"- **row {r + 1}** ({members}): moved {display_name(name)} to "
+                f"{labels.get(name, '?')} (motion in samples {seg.periods[name]})"
+            )
+        else:
+            over = " (over an obstacle's edge)" if r in seg.through_obstacle else ""
+            lines.append(f"- **row {r + 1}** ({members}): through gap {e + 1}{over}")
+    lines.append(f"- **goal sample**: {seg.goal}; L = {seg.lengths.total:.3f} m")
+    config = arm.configuration(
+        demo.inp.hand,
+        demo.inp.elbow,
+        demo.inp.shoulder,
+        arm.neck(demo.inp.shoulder, demo.inp.elbow),
+    )
+    yaw = float(np.arctan2(scene.reach.u[1], scene.reach.u[0]))
+    overlay = DemoOverlay(
+        gaps,
+        chosen,
+        tuple(rows),
+        _keypoints(seg, tracks.bodies["hand"]),
+        "\n".join(lines),
+        config,
+        gap_yaw=yaw,
+    )
+    return tracks, overlay
+
+
+def demo_refs(selection, ingest_dir: Path, mode: str = "reference") -> list[tuple[str, int]]:
+    """Parse 'sub_01/T025' references, keeping those that are demos of this ingest output
+    (the structured block; every block in a general-layout mode)."""
+    demos = demo_trials(ingest_dir, BLOCK_NAMES if quirks(mode).general_layout else ("structured",))
     have = set(
         zip(demos.column("participant").to_pylist(), demos.column("trial").to_pylist(), strict=True)
     )
@@ -155,7 +240,7 @@ def demo_refs(selection, ingest_dir: Path) -> list[tuple[str, int]]:
 def save_segment_recording(ingest_dir: Path, selection, mode: str, path) -> list[str]:
     """Write the demos of `selection` that exist and segment in `mode` to one .rrd."""
     views = []
-    for participant, trial in demo_refs(selection, ingest_dir):
+    for participant, trial in demo_refs(selection, ingest_dir, mode):
         try:
             views.append(demo_view(ingest_dir, participant, trial, mode))
         except HlpError:
@@ -172,9 +257,9 @@ class DemoOverlay:
     """The segmentation drawn over a trial.
 
     Attributes:
-        gaps: (8, 6) gap boxes as Unity (x, y, z) centre and (width, height, depth) [m].
-        chosen_gaps: gap ids (1-8) the human went through.
-        rows: ((label, y, z), ...) row lines across the table at height y, depth z [m].
+        gaps: (m, 6) gap boxes as Unity (x, y, z) centre and (width, height, depth) [m].
+        chosen_gaps: gap ids (1-m) the human went through.
+        rows: ((label, y, (x0, z0), (x1, z1)), ...) row lines across the table at height y [m].
         keypoints: ((label, Unity xyz [m], sample), ...).
         decisions: markdown text, the decision per row.
         angles: (n, 2) shoulder and elbow angle per sample [rad].
@@ -186,6 +271,7 @@ class DemoOverlay:
     keypoints: tuple[tuple[str, np.ndarray, int], ...]
     decisions: str
     angles: np.ndarray
+    gap_yaw: float = 0.0  # rad: the gaps' width direction from Unity x towards z
 
 
 def _log_overlay(
@@ -199,18 +285,20 @@ def _log_overlay(
             rr.Boxes3D(
                 centers=[rerun_io.to_display(box[:3])],
                 sizes=[rerun_io.extent_to_display(*box[3:])],
+                rotation_axis_angles=[
+                    rr.RotationAxisAngle(axis=(0, 0, 1), radians=overlay.gap_yaw)
+                ],
                 colors=[rerun_io.COLORS["gap_chosen"] if chosen else rerun_io.COLORS["gap"]],
                 fill_mode="solid",
                 labels=[f"gap {k}" + (" (chosen)" if chosen else "")],
             ),
             static=True,
         )
-    x0, x1 = ts.TABLE_LEFT, ts.TABLE_RIGHT
-    for label, y, z in overlay.rows:
+    for label, y, (x0, z0), (x1, z1) in overlay.rows:
         rec.log(
             f"{root}/rows/{label.replace(' ', '_')}",
             rr.LineStrips3D(
-                [rerun_io.to_display([[x0, y, z], [x1, y, z]])],
+                [rerun_io.to_display([[x0, y, z0], [x1, y, z1]])],
                 colors=[rerun_io.COLORS["row"]],
                 labels=[label],
             ),

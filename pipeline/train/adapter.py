@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,45 @@ from pipeline.train import store
 from pipeline.train.learners import MODELS
 
 FAR_TOL = 1e-6  # |score - intercept| below which an RBF SVM answers from no data
+
+
+@dataclasses.dataclass(frozen=True)
+class RbfScorer:
+    """The decision function of a fitted scaler + binary RBF SVC pipeline as one matrix
+    product: intercept + dual_coef @ exp(-gamma |x_s - sv|^2), x_s = (x - mean) / scale.
+    scikit-learn's own (libsvm, one sample at a time) takes ~3 ms for a scene's elements;
+    this ~0.1 ms. tests/test_planner.py checks it equals `decision_function`."""
+
+    mean: np.ndarray
+    scale: np.ndarray
+    support: np.ndarray  # (n_sv, d) support vectors (scaled)
+    support_sq: np.ndarray  # (n_sv,) their squared norms
+    dual: np.ndarray  # (n_sv,)
+    intercept: float
+    gamma: float
+
+    @classmethod
+    def of(cls, model) -> RbfScorer:
+        scaler, svc = model[0], model[-1]
+        sv = np.asarray(svc.support_vectors_, float)
+        return cls(
+            mean=np.asarray(scaler.mean_, float),
+            scale=np.asarray(scaler.scale_, float),
+            support=sv,
+            support_sq=np.einsum("ij,ij->i", sv, sv),
+            dual=np.asarray(svc.dual_coef_[0], float),
+            intercept=float(svc.intercept_[0]),
+            gamma=float(svc._gamma),
+        )
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        xs = (x - self.mean) / self.scale
+        d2 = (
+            np.einsum("ij,ij->i", xs, xs)[:, None]
+            + self.support_sq[None, :]
+            - 2 * xs @ self.support.T
+        )
+        return np.exp(-self.gamma * np.maximum(d2, 0.0)) @ self.dual + self.intercept
 
 
 class TrainedModels:
@@ -27,6 +67,8 @@ class TrainedModels:
         if not folder.is_dir():
             raise HlpError(f"models folder {folder} does not exist; run `hlp train` first")
         self.folder = folder
+        self._directions: dict[bytes, str] = {}
+        self._rbf: dict[str, RbfScorer] = {}
         self._m = {}
         for name in MODELS:
             path = folder / f"{name}.skops"
@@ -37,23 +79,17 @@ class TrainedModels:
     def _binary(self, name: str, features: np.ndarray):
         if len(features) == 0:  # a row without obstacles, a scene without gaps
             return np.zeros(0, int), np.zeros(0)
-        model = self._m[name]
-        # The planner's inputs are finite by construction: skip the per-call input checks.
-        with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
-            scores = model.decision_function(features)
+        if name not in self._rbf:
+            self._rbf[name] = RbfScorer.of(self._m[name])
+        scores = self._rbf[name](np.asarray(features, float))
         return (scores > 0).astype(int), scores
 
-    def far(self, name: str, features: np.ndarray) -> np.ndarray:
-        """(k,) bool: rows of `features` so far from the learner's training data that its RBF
-        SVM answers with its constant (every kernel term underflows: the score equals the
-        intercept within FAR_TOL)."""
-        if len(features) == 0:
-            return np.zeros(0, bool)
-        model = self._m["path" if name == "path" else name]
-        with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
-            scores = model.decision_function(features)
-        intercept = float(model[-1].intercept_[0])
-        return np.abs(scores - intercept) < FAR_TOL
+    def far(self, name: str, scores: np.ndarray) -> np.ndarray:
+        """(k,) bool: which `scores` of the learner `name` come from so far from its training
+        data that its RBF SVM answers with its constant (every kernel term underflows: the
+        score equals the intercept within FAR_TOL)."""
+        intercept = float(self._m[name][-1].intercept_[0])
+        return np.abs(np.asarray(scores, float) - intercept) < FAR_TOL
 
     def gaps(self, features):
         return self._binary("gap", features)
@@ -66,8 +102,11 @@ class TrainedModels:
 
     def direction(self, free, hand_dir, target_dir) -> str:
         x = np.hstack([free, L.one_hot([hand_dir])[0], L.one_hot([target_dir])[0]])
-        with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
-            return str(self._m["direction"].predict(x[None, :])[0])
+        key = x.tobytes()  # an obstacle is asked again by every candidate path through it
+        if key not in self._directions:
+            with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
+                self._directions[key] = str(self._m["direction"].predict(x[None, :])[0])
+        return self._directions[key]
 
     def arm(self, config, dist, direction) -> np.ndarray:
         x = np.hstack([config, dist, L.one_hot([direction])[0]])[None, :]

@@ -212,10 +212,25 @@ class SubsetGPR(RegressorMixin, BaseEstimator):
         self.length_ = float(search.kernel_.k1.k2.length_scale)
         return self
 
+    def __getstate__(self):  # the cached |X|^2 is not saved
+        return {k: v for k, v in self.__dict__.items() if k != "_sq"}
+
     def predict(self, x):
         x = np.atleast_2d(np.asarray(x, float))
-        d2 = ((x[:, None, :] - self.x_train_[None, :, :]) ** 2).sum(axis=2)
-        return self.constant_ * np.exp(-0.5 * d2 / self.length_**2) @ self.alpha_ + self.offset_
+        if getattr(self, "_sq", None) is None:  # |X|^2 of the training rows, once per model
+            self._sq = np.einsum("ij,ij->i", self.x_train_, self.x_train_)
+        finite = np.isfinite(x).all(axis=1)
+        xf = x[finite]
+        d2 = np.empty((len(x), len(self._sq)))
+        # |x - X|^2 = |x|^2 + |X|^2 - 2 x.X: one matrix product; a row with an infinite or
+        # NaN feature (the reference's Q-quirks) is measured directly, as inf - inf would not be
+        d2[finite] = np.maximum(
+            np.einsum("ij,ij->i", xf, xf)[:, None] + self._sq[None, :] - 2 * xf @ self.x_train_.T,
+            0.0,
+        )
+        d2[~finite] = ((x[~finite, None, :] - self.x_train_[None, :, :]) ** 2).sum(axis=2)
+        k = np.exp(-0.5 * d2 / self.length_**2)
+        return self.constant_ * k @ self.alpha_ + self.offset_
 
 
 def train_arm(x, y, rng, n_splits: int = 5, active_set: int = 1000):

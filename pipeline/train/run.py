@@ -48,10 +48,17 @@ def train_fold(
     leaky = not quirks(mode).clean_validation
     out = Path(out_dir) / mode / f"fold_{fold}"
     summary = {}
+    keep = (
+        _demos_of_blocks(seg_dir, mode, participants, params)
+        if quirks(mode).general_layout
+        else None
+    )
     for learner, table in TABLES.items():
         path = Path(seg_dir) / mode / f"{table}.parquet"
-        schema = schemas.SEGMENT_TABLES[table]
+        schema = schemas.segment_tables(mode)[table]
         df = tables.read(path, schema, filters=[("participant", "in", participants)]).to_pandas()
+        if keep is not None:
+            df = df.merge(keep, on=["participant", "trial"])
         x = L.design(learner, df)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # GP hyper-parameters at their bounds, logged below
@@ -98,6 +105,17 @@ def train_fold(
                 "validation": fit.scores[fit.chosen],
             }
     return summary
+
+
+def _demos_of_blocks(seg_dir, mode: str, participants, params: TrainParams):
+    """(participant, trial) of the general mode's segmented demos in `general_blocks`."""
+    demos = tables.read(
+        Path(seg_dir) / mode / "demos.parquet",
+        schemas.LAYOUT_DEMOS,
+        filters=[("participant", "in", participants)],
+    ).to_pandas()
+    chosen = demos[demos["block"].isin(params.general_blocks) & (demos["status"] == "segmented")]
+    return chosen[["participant", "trial"]].drop_duplicates()
 
 
 @claims("train", out="out_dir", inputs=("seg_dir",))
