@@ -91,6 +91,21 @@ def load_demo(ingest_dir: Path, participant: str, trial: int, mirror: bool = Fal
 
 
 @pytest.fixture(scope="session")
+def unstructured_zip() -> Path:
+    return _need(DATASET_DIR / "hlp-vr-unstructured-part.zip")
+
+
+@pytest.fixture(scope="session")
+def parts_ingest(sample_zip, unstructured_zip, tmp_path_factory) -> Path:
+    """The sample and the unstructured part (T100-T129 of 12 participants) ingested as one."""
+    from pipeline.ingest.run import run
+
+    out = tmp_path_factory.mktemp("parts") / "ingested"
+    run(IngestParams(workers=2), [sample_zip, unstructured_zip], out, quiet=True)
+    return out
+
+
+@pytest.fixture(scope="session")
 def sample_segment(sample_ingest, tmp_path_factory) -> Path:
     """The sample ingest segmented in both modes, with its rerun recording."""
     from pipeline.params import SegmentParams

@@ -167,11 +167,11 @@ def test_two_trainings_give_byte_identical_model_files(sample_segment, sample_mo
     """Identical inputs, identical files: DVC sees no change, downstream hashes hold."""
     from conftest import SMALL_TRAIN
 
-    from pipeline.params import TrainParams
+    from pipeline.params import MODES, TrainParams
     from pipeline.train.run import run
 
     again = tmp_path / "models"
-    run(TrainParams(**SMALL_TRAIN), sample_segment, again, ("reference", "corrected"), quiet=True)
+    run(TrainParams(**SMALL_TRAIN), sample_segment, again, MODES, quiet=True)
     first = sorted(p.relative_to(sample_models) for p in sample_models.rglob("*") if p.is_file())
     second = sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
     assert first == second

@@ -1,0 +1,183 @@
+"""The general mode on real trials of every block: segmentation of the unstructured part,
+the scoring of plans against people (known answers), the report's targets, and `hlp plan
+--mode general` on a scattered scene."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from pipeline.cli import main
+from pipeline.core import layout as lay
+from pipeline.core.segmentation import ARM_PARTS, MOVE_TYPES
+from pipeline.evaluate import generalisation as gen
+from pipeline.params import SegmentParams
+from pipeline.segment.run import run as segment
+
+UNSTRUCTURED_SUCCESSES = 281  # T100-T129 of the part's 12 participants (trial_results)
+
+
+@pytest.fixture(scope="module")
+def general_segment(parts_ingest, tmp_path_factory):
+    out = tmp_path_factory.mktemp("general") / "segmented"
+    params = SegmentParams(modes=("general",), rerun_mode="general", workers=2)
+    report = segment(params, parts_ingest, out, quiet=True)
+    return out, report
+
+
+def test_every_success_of_every_block_segments_and_counts_reconcile(parts_ingest, general_segment):
+    out, report = general_segment
+    demos = pq.read_table(out / "general" / "demos.parquet").to_pandas()
+    trials = pq.read_table(parts_ingest / "trials.parquet").to_pandas()
+    ok = trials[(trials["outcome"] == "Success") & (trials["status"] == "ok")]
+    assert sorted(zip(demos["participant"], demos["trial"], strict=True)) == sorted(
+        zip(ok["participant"], ok["trial"], strict=True)
+    )
+    assert (demos["status"] == "segmented").all(), demos.loc[demos["status"] != "segmented"]
+    unstructured = demos[demos["block"] == "unstructured"]
+    assert len(unstructured) == UNSTRUCTURED_SUCCESSES
+    assert report["modes"]["general"]["per_block"]["unstructured"]["segmented"] == len(unstructured)
+    assert unstructured["rows"].between(1, 6).all()
+    # people moved several obstacles in many of these trials, and every one is kept
+    assert (unstructured["moved_objects"].map(len) >= 2).mean() > 0.3
+
+
+def test_moved_obstacles_come_from_the_interaction_log(parts_ingest, general_segment):
+    out, _ = general_segment
+    demos = pq.read_table(out / "general" / "demos.parquet").to_pandas()
+    log = pq.read_table(parts_ingest / "interactions.parquet").to_pandas()
+    log = log[log["interaction_type"].isin(MOVE_TYPES) & log["dominant_object"].isin(ARM_PARTS)]
+    logged = log.groupby(["participant", "trial"])["non_dominant_object"].agg(set)
+    for d in demos.itertuples():
+        moved = set(d.moved_objects)
+        assert moved <= logged.get((d.participant, d.trial), set()), (d.participant, d.trial)
+        for decision, element in zip(d.decisions, d.elements, strict=True):
+            if decision == "object":
+                assert element in moved
+            else:
+                assert element.startswith("gap ")
+
+
+# ---- scoring against the person ----------------------------------------------------------------
+
+
+def test_score_known_answers():
+    human = [("gap", 1), ("object", 4), ("object", 5)]
+    same = gen._score(human, human, {4, 5}, {4, 5})
+    assert same == {"s_hlp": 1.0, "i_d": 1.0, "i_e": 1.0, "exact": True, "jaccard": 1.0}
+    # row 1 the same decision through another gap, row 3 a gap instead of the obstacle
+    other = [("gap", 2), ("object", 4), ("gap", 7)]
+    s = gen._score(human, other, {4, 5}, {4})
+    assert s["s_hlp"] == pytest.approx((1 * (1 + 0) + 1 * (1 + 1) + 0) / 6)
+    assert s["i_d"] == pytest.approx(2 / 3) and s["i_e"] == pytest.approx(1 / 3)
+    assert s["exact"] is False and s["jaccard"] == pytest.approx(1 / 2)
+    assert gen._score([], [], set(), set())["s_hlp"] == 1.0
+
+
+def test_random_plan_picks_a_valid_element_of_every_row():
+    scene = lay.layout(
+        [[0.0, -0.1, 0.1, 0.05], [0.2, -0.1, 0.1, 0.05], [-0.1, 0.06, 0.1, 0.05]],
+        ["a", "b", "c"],
+        (0.0, 0.175),
+        (0.0, -0.25),
+    )
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(200):
+        plan = gen.random_plan(scene, rng)
+        assert len(plan) == scene.rows
+        for r, (kind, i) in enumerate(plan):
+            gaps, obstacles = scene.row_elements(r)
+            assert i in (gaps if kind == "gap" else obstacles)
+            seen.add((r, kind, i))
+    assert len(seen) == sum(sum(map(len, scene.row_elements(r))) for r in range(scene.rows))
+
+
+def _rows(block, method, exact, s_hlp, fold=0, n=4):
+    return [
+        {
+            "block": block,
+            "method": method,
+            "fold": fold,
+            "participant": f"sub_0{k}",
+            "trial": k,
+            "rows": 2,
+            "s_hlp": s_hlp,
+            "i_d": s_hlp,
+            "i_e": s_hlp,
+            "exact": k < exact * n,
+            "jaccard": 1.0,
+            "ood_rows": 0,
+            "plan_seconds": 0.01,
+        }
+        for k in range(n)
+    ]
+
+
+def test_report_targets_are_measured_not_assumed():
+    rows = []
+    for block, hlp_exact, line_exact, s in (
+        ("structured", 0.75, 0.5, 0.8),
+        ("unstructured", 0.5, 0.5, 0.7),
+    ):
+        rows += _rows(block, "hlp", hlp_exact, s)
+        rows += _rows(block, "line", line_exact, 0.6)
+        rows += _rows(block, "random", 0.0, 0.3)
+        rows += _rows(block, "hlp_oracle", 1.0, 1.0)
+    df = pd.DataFrame(rows)
+    demos = pd.DataFrame(
+        {
+            "participant": [f"sub_0{k}" for k in range(4)] * 2,
+            "trial": list(range(4)) * 2,
+            "block": ["structured"] * 4 + ["unstructured"] * 4,
+            "status": ["segmented"] * 8,
+            "reason_code": [None] * 8,
+        }
+    )
+    report = gen.report(df, demos, [[f"sub_0{k}" for k in range(4)]])
+    t = report["targets"]
+    assert t["exact_over_line_structured"]["value"] == pytest.approx(0.25)
+    assert t["exact_over_line_structured"]["met"]
+    assert t["exact_over_line_unstructured"]["value"] == pytest.approx(0.0)
+    assert not t["exact_over_line_unstructured"]["met"]
+    assert t["s_hlp_unstructured_minus_structured"]["value"] == pytest.approx(-0.1)
+    assert not t["s_hlp_unstructured_minus_structured"]["met"]
+    assert t["planned_share_structured"]["value"] == 1.0
+    assert "| exact_over_line_unstructured | 0.000 | >= 0.10 | no |" in gen.markdown(report)
+
+
+# ---- hlp plan --mode general ---------------------------------------------------------------------
+
+
+def test_plan_general_mode_plans_a_scattered_scene(sample_models, tmp_path, capsys):
+    scene = {
+        "obstacles": [
+            {"name": "a", "x": -0.15, "z": -0.12, "width": 0.06, "depth": 0.05},
+            {"name": "b", "x": 0.05, "z": -0.10, "width": 0.12, "depth": 0.05},
+            {"name": "c", "x": 0.02, "z": -0.01, "width": 0.05, "depth": 0.10},
+            {"name": "d", "x": 0.18, "z": 0.04, "width": 0.08, "depth": 0.04},
+            {"name": "e", "x": -0.08, "z": 0.08, "width": 0.10, "depth": 0.05},
+            {"name": "f", "x": 0.25, "z": 0.2, "width": 0.05, "depth": 0.05},
+        ],
+        "target": {"x": 0.1, "z": 0.17},
+        "start": {"x": -0.05, "z": -0.25},
+    }
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(scene))
+    models = sample_models / "general" / "fold_0"
+    assert main(["plan", str(path), "--mode", "general", "--models", str(models)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    n_rows = len(out["rows"])
+    assert n_rows >= 3  # the scattered obstacles form more than the lab's two rows
+    assert len(out["decisions"]) == len(out["elements"]) == n_rows
+    assert {o for r in out["rows"] for o in r["obstacles"]} <= set("abcde")  # f: past the target
+    assert set(out["moved"]) <= set("abcde")
+    assert isinstance(out["out_of_distribution"], bool)
+    assert out["keypoints"][-1]["action"] == "target"
+    # the two-row modes refuse it and say which mode plans it
+    assert main(["plan", str(path), "--models", str(sample_models / "reference" / "fold_0")]) == 2
+    assert "--mode general" in capsys.readouterr().err
