@@ -183,3 +183,40 @@ def test_batched_lso_equals_the_scalar_definition(flip):
             _lso_reference(p_i[k], p_f[k], 0.025, 0.04, kept, theta[k], flip) if len(kept) else 0.0
         )
         assert batch[k] == pytest.approx(expected, abs=1e-12), k
+
+
+def test_lso_batch_equals_the_dense_definition_on_random_bands():
+    """The sparse evaluation (only segment-rectangle pairs whose boxes meet) gives exactly
+    the dense §3.7 values: per rectangle the inside points' bounding box over its area."""
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        s, m = int(rng.integers(1, 20)), int(rng.integers(1, 10))
+        p_i = rng.uniform(-0.4, 0.4, (s, 2))
+        p_f = p_i + rng.normal(0, 0.15, (s, 2))
+        rects = np.column_stack([rng.uniform(-0.4, 0.4, (m, 2)), rng.uniform(0.01, 0.2, (m, 2))])
+        theta = rng.uniform(-np.pi, np.pi, s)
+        include = rng.random((s, m)) < 0.8
+        got = g.lso_batch(p_i, p_f, 0.02, 0.05, rects, theta, flip=True, include=include)
+        for k in range(s):
+            values = []
+            for j in range(m):
+                if not include[k, j]:
+                    continue
+                px, py = _band_points(p_i[k], p_f[k], 0.02, 0.05, theta[k])
+                x0, y0 = rects[j, 0] - rects[j, 2] / 2, rects[j, 1] - rects[j, 3] / 2
+                inside = (px >= x0) & (px <= x0 + rects[j, 2]) & (py >= y0)
+                inside &= py <= y0 + rects[j, 3]
+                box = (np.ptp(px[inside]) * np.ptp(py[inside])) if inside.any() else 0.0
+                values.append(box / (rects[j, 2] * rects[j, 3]))
+            assert got[k] == pytest.approx(np.mean(values) if values else 0.0, abs=1e-12)
+
+
+def _band_points(p_i, p_f, r_start, r_end, theta, lines=10, points=50):
+    """The band's sample points, plainly: `lines` + 1 offset copies of the segment along
+    (cos, sin) theta from -r_start to +r_end, each sampled at `points` points."""
+    t = np.array([np.cos(theta), np.sin(theta)])
+    offsets = np.linspace(-r_start, r_end, lines + 1)
+    k = np.linspace(0.0, 1.0, points)
+    pts = [(p_i + o * t) + k[:, None] * (p_f - p_i) for o in offsets]
+    pts = np.vstack(pts)
+    return pts[:, 0], pts[:, 1]

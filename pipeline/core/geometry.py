@@ -203,18 +203,44 @@ def lso_batch(
     px[..., 0], px[..., -1] = xi, xf
     py[..., 0], py[..., -1] = yi, yf
     valid = (np.arange(px.shape[1])[None, :] < n_lines[:, None])[..., None]  # (S, L, 1)
-    px = np.where(valid, px, np.nan).reshape(s, 1, -1)
-    py = np.where(valid, py, np.nan).reshape(s, 1, -1)
+    px = np.where(valid, px, np.nan).reshape(s, -1)
+    py = np.where(valid, py, np.nan).reshape(s, -1)
     bl = c_to_bl(rects_c)
-    x0, y0 = bl[None, :, 0:1], bl[None, :, 1:2]
-    x1, y1 = x0 + bl[None, :, 2:3], y0 + bl[None, :, 3:4]
-    inside = (px >= x0) & (px <= x1) & (py >= y0) & (py <= y1)  # (S, M, points)
-    hit = inside.any(axis=2) & include
-    dx = np.where(inside, px, -np.inf).max(axis=2) - np.where(inside, px, np.inf).min(axis=2)
-    dy = np.where(inside, py, -np.inf).max(axis=2) - np.where(inside, py, np.inf).min(axis=2)
-    ratio = np.where(hit, dx * dy, 0.0) / (bl[:, 2] * bl[:, 3])[None, :]
+    area_m = bl[:, 2] * bl[:, 3]
+    ratio = np.zeros((s, len(bl)))
+    # Only (segment, rectangle) pairs whose bounding boxes meet can have a point inside; the
+    # others contribute exactly 0, as in the dense computation.
+    si, mi = _touching(px, py, bl, include)
+    x0, y0 = bl[mi, 0:1], bl[mi, 1:2]
+    x1, y1 = x0 + bl[mi, 2:3], y0 + bl[mi, 3:4]
+    qx, qy = px[si], py[si]
+    inside = (qx >= x0) & (qx <= x1) & (qy >= y0) & (qy <= y1)  # (pairs, points)
+    hit = inside.any(axis=1)
+    dx = np.where(inside, qx, -np.inf).max(axis=1) - np.where(inside, qx, np.inf).min(axis=1)
+    dy = np.where(inside, qy, -np.inf).max(axis=1) - np.where(inside, qy, np.inf).min(axis=1)
+    ratio[si, mi] = np.where(hit, dx * dy, 0.0) / area_m[mi]
+    if not np.all(area_m > 0):  # a degenerate rectangle: 0 / 0 for every segment, as before
+        ratio[:, area_m <= 0] = np.nan
     count = include.sum(axis=1)
     return np.where(count > 0, ratio.sum(axis=1) / np.maximum(count, 1), 0.0)
+
+
+def _touching(px, py, bl, include) -> tuple[np.ndarray, np.ndarray]:
+    """(segment, rectangle) index pairs, included, whose point and rectangle boxes meet."""
+    some = ~np.all(np.isnan(px), axis=1)
+    with np.errstate(invalid="ignore"):
+        lo_x = np.where(some, np.nanmin(px, axis=1, initial=np.inf, where=~np.isnan(px)), np.inf)
+        hi_x = np.where(some, np.nanmax(px, axis=1, initial=-np.inf, where=~np.isnan(px)), -np.inf)
+        lo_y = np.where(some, np.nanmin(py, axis=1, initial=np.inf, where=~np.isnan(py)), np.inf)
+        hi_y = np.where(some, np.nanmax(py, axis=1, initial=-np.inf, where=~np.isnan(py)), -np.inf)
+    meet = (
+        (lo_x[:, None] <= bl[None, :, 0] + bl[None, :, 2])
+        & (hi_x[:, None] >= bl[None, :, 0])
+        & (lo_y[:, None] <= bl[None, :, 1] + bl[None, :, 3])
+        & (hi_y[:, None] >= bl[None, :, 1])
+        & include
+    )
+    return np.nonzero(meet)
 
 
 def lso(
