@@ -97,7 +97,7 @@ def test_random_plan_picks_a_valid_element_of_every_row():
     assert len(seen) == sum(sum(map(len, scene.row_elements(r))) for r in range(scene.rows))
 
 
-def _rows(block, method, exact, s_hlp, fold=0, n=4):
+def _rows(block, method, exact, s_hlp, fold=0, n=4, plan="gap 1 > Long"):
     return [
         {
             "block": block,
@@ -113,6 +113,10 @@ def _rows(block, method, exact, s_hlp, fold=0, n=4):
             "jaccard": 1.0,
             "ood_rows": 0,
             "plan_seconds": 0.01,
+            "human": "gap 2 > gap 5",
+            "plan": plan,
+            "moved_human": 0,
+            "moved_plan": plan.count(" > ") + 1 - plan.count("gap "),
         }
         for k in range(n)
     ]
@@ -124,7 +128,7 @@ def test_report_targets_are_measured_not_assumed():
         ("structured", 0.75, 0.5, 0.8),
         ("unstructured", 0.5, 0.5, 0.7),
     ):
-        rows += _rows(block, "hlp", hlp_exact, s)
+        rows += _rows(block, "hlp", hlp_exact, s, plan="Long > Med")
         rows += _rows(block, "line", line_exact, 0.6)
         rows += _rows(block, "random", 0.0, 0.3)
         rows += _rows(block, "hlp_oracle", 1.0, 1.0)
@@ -148,6 +152,14 @@ def test_report_targets_are_measured_not_assumed():
     assert not t["s_hlp_unstructured_minus_structured"]["met"]
     assert t["planned_share_structured"]["value"] == 1.0
     assert "| exact_over_line_unstructured | 0.000 | >= 0.10 | no |" in gen.markdown(report)
+    structured = report["blocks"]["structured"]
+    assert structured["human"] == {"object_row_share": 0.0, "moved_mean": 0.0}
+    assert structured["methods"]["hlp"]["object_row_share"] == 1.0
+    assert structured["methods"]["hlp"]["moved_mean"] == 2.0
+    assert structured["methods"]["line"]["object_row_share"] == 0.5
+    assert "| structured | 0.00 | 1.00 | 0.50 | 0.50 | 0.00 | 2.00 | 1.00 | 0.200 |" in (
+        gen.markdown(report)
+    )
 
 
 # ---- hlp plan --mode general ---------------------------------------------------------------------

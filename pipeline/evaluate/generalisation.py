@@ -182,7 +182,17 @@ def report(df, demos, test: list[list[str]]) -> dict:
                     for k in METRICS
                 },
             }
+        for method in METHODS:
+            m = part[part["method"] == method]
+            entry["methods"][method] |= {
+                "object_row_share": _object_share(m["plan"]),
+                "moved_mean": float(m["moved_plan"].mean()) if len(m) else None,
+            }
         h = part[part["method"] == "hlp"]
+        entry["human"] = {
+            "object_row_share": _object_share(h["human"]),
+            "moved_mean": float(h["moved_human"].mean()) if len(h) else None,
+        }
         entry["methods"]["hlp"] |= {
             "ood_trials": int((h["ood_rows"] > 0).sum()),
             "ood_rows": int(h["ood_rows"].sum()),
@@ -193,6 +203,12 @@ def report(df, demos, test: list[list[str]]) -> dict:
         out["blocks"][block] = entry
     out["targets"] = targets(out["blocks"])
     return out
+
+
+def _object_share(paths: pd.Series) -> float | None:
+    """The share of rows decided "object" in `paths` (the " > "-joined element labels)."""
+    labels = [e for path in paths for e in path.split(" > ") if path]
+    return sum(not e.startswith("gap ") for e in labels) / len(labels) if labels else None
 
 
 def targets(blocks: dict) -> dict:
@@ -324,5 +340,27 @@ def markdown(report: dict) -> str:
     for name, t in report["targets"].items():
         lines.append(
             f"| {name} | {t['value']:.3f} | {t['target']} | {'yes' if t['met'] else 'no'} |"
+        )
+    lines += [
+        "",
+        "## Where the agreement is lost",
+        "",
+        "How often each method decides to move an obstacle in a row, against the people, and",
+        "how many obstacles it moves per trial; the selection gap is hlp_oracle's s_HLP minus",
+        "HLP's: what choosing among HLP's own candidates like the person would add.",
+        "",
+        "| block | rows decided object: people | hlp | line | random | obstacles moved per"
+        " trial: people | hlp | line | selection gap (s_HLP) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for block, entry in report["blocks"].items():
+        m, people = entry["methods"], entry["human"]
+        share = [people["object_row_share"]] + [
+            m[k]["object_row_share"] for k in ("hlp", "line", "random")
+        ]
+        moved = [people["moved_mean"], m["hlp"]["moved_mean"], m["line"]["moved_mean"]]
+        gap = m["hlp_oracle"]["s_hlp"] - m["hlp"]["s_hlp"]
+        lines.append(
+            f"| {block} | " + " | ".join(f"{v:.2f}" for v in share + moved) + f" | {gap:.3f} |"
         )
     return "\n".join(lines) + "\n"
