@@ -51,30 +51,35 @@ def demo_trials(ingest_dir: Path, blocks: tuple[str, ...] = ("structured",)) -> 
     return trials.filter(keep)
 
 
-def participant_demos(
-    ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool
-) -> list[Demo]:
-    """The demos of one participant, inputs built from frames, objects and interactions."""
+def _inputs(ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool, build):
+    """Per trial row: (row, input, final positions, None) built by `build` from its frames,
+    objects and interactions, or (row, None, {}, Rejected)."""
     ingest_dir = Path(ingest_dir)
-    wanted = {r["trial"] for r in trials}
-    frames = ingested.frames(ingest_dir, participant, sorted(wanted))  # sorted, no repeats
+    frames = ingested.frames(ingest_dir, participant, sorted({r["trial"] for r in trials}))
     objects = _grouped(ingested.objects(ingest_dir, participant))
     logs = _grouped(ingested.interactions(ingest_dir, participant))
-    trial_col = frames.column("trial").to_numpy()
-    bounds = {t: (int(a), int(b)) for t, a, b in _runs(trial_col)}
-    out = []
+    bounds = {t: (int(a), int(b)) for t, a, b in _runs(frames.column("trial").to_numpy())}
     for row in trials:
         t = row["trial"]
         a, b = bounds[t]
         mirror = mirror_left and row["handedness"] == "left"
         try:
-            inp, final = _trial_input(
-                frames.slice(a, b - a), objects.get(t, []), logs.get(t, []), mirror
-            )
-            out.append(Demo(participant, t, row["handedness"], inp, None, final))
+            inp, final = build(frames.slice(a, b - a), objects.get(t, []), logs.get(t, []), mirror)
+            yield row, inp, final, None
         except Rejected as exc:
-            out.append(Demo(participant, t, row["handedness"], None, exc, {}))
-    return out
+            yield row, None, {}, exc
+
+
+def participant_demos(
+    ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool
+) -> list[Demo]:
+    """The demos of one participant, inputs built from frames, objects and interactions."""
+    return [
+        Demo(participant, row["trial"], row["handedness"], inp, exc, final)
+        for row, inp, final, exc in _inputs(
+            ingest_dir, participant, trials, mirror_left, _trial_input
+        )
+    ]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,26 +99,12 @@ def participant_layout_demos(
     ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool
 ) -> list[LayoutDemo]:
     """The demos of one participant in the generalised model (no layout check: any layout)."""
-    ingest_dir = Path(ingest_dir)
-    frames = ingested.frames(ingest_dir, participant, sorted({r["trial"] for r in trials}))
-    objects = _grouped(ingested.objects(ingest_dir, participant))
-    logs = _grouped(ingested.interactions(ingest_dir, participant))
-    bounds = {t: (int(a), int(b)) for t, a, b in _runs(frames.column("trial").to_numpy())}
-    out = []
-    for row in trials:
-        t = row["trial"]
-        a, b = bounds[t]
-        mirror = mirror_left and row["handedness"] == "left"
-        try:
-            inp, final = _layout_input(
-                frames.slice(a, b - a), objects.get(t, []), logs.get(t, []), mirror
-            )
-            out.append(
-                LayoutDemo(participant, t, row["block"], row["handedness"], inp, None, final)
-            )
-        except Rejected as exc:
-            out.append(LayoutDemo(participant, t, row["block"], row["handedness"], None, exc, {}))
-    return out
+    return [
+        LayoutDemo(participant, row["trial"], row["block"], row["handedness"], inp, exc, final)
+        for row, inp, final, exc in _inputs(
+            ingest_dir, participant, trials, mirror_left, _layout_input
+        )
+    ]
 
 
 def layout_of(layout_rows: list[dict], mirror: bool = False) -> lay.Layout:

@@ -25,10 +25,16 @@ import dataclasses
 import numpy as np
 
 from pipeline.core import arm
-from pipeline.core import geometry as g
 from pipeline.core import layout as lay
 from pipeline.core.modes import Quirks
-from pipeline.core.planner import Element, Models, Step, arm_collisions, arm_steps, new_location
+from pipeline.core.planner import (
+    Element,
+    Models,
+    Step,
+    arm_collisions,
+    arm_steps,
+    path_segments,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,30 +128,6 @@ def best_paths(scene: lay.Layout, models: Models, candidates, beam: int) -> list
     return [(a, b, [candidates[r][i] for r, i in enumerate(path)]) for a, b, path in paths]
 
 
-def _segments(scene: lay.Layout, models: Models, elements: list[Element], free: np.ndarray):
-    """The segments of one path, new locations inserted (§8 step 3); `free` (n, 8) the
-    obstacles' direction-block free fractions."""
-    segments = []
-    start_c = np.array([*scene.start, 0.0, 0.0])
-    hand = scene.start
-    target_corner = scene.target_bl[:2]
-    for e in elements:
-        if e.kind == "gap":
-            segments.append(("gap", f"gap {e.index + 1}", start_c, e.rect_c, False, None))
-            start_c, hand = e.rect_c, e.rect_c[:2]
-            continue
-        bl = scene.obstacles_bl[e.index]
-        block = models.direction(
-            free[e.index], g.dir8(hand, bl[:2]) or "none", g.dir8(bl[:2], target_corner) or "none"
-        )
-        new_c = new_location(bl, block)
-        segments.append(("object", scene.names[e.index], start_c, e.rect_c, True, block))
-        segments.append(("new_location", "new location", e.rect_c, new_c, False, None))
-        start_c, hand = new_c, new_c[:2]
-    segments.append(("target", "Target", start_c, scene.target_c, False, None))
-    return segments
-
-
 def plan_layout(
     scene: lay.Layout,
     models: Models,
@@ -164,7 +146,7 @@ def plan_layout(
     free = lay.direction_free(scene) if len(scene.obstacles_c) else np.zeros((0, 8))
     estimated = [
         arm_steps(
-            _segments(scene, models, elems, free),
+            path_segments(scene, models, elems, lambda k: free[k]),
             models,
             lengths,
             start_config,

@@ -152,7 +152,12 @@ def plan(
         top = np.argsort(-scores, axis=None, kind="stable")[:2]
         labels.flat[top] = 1
     pairs = [(i, j) for j in range(len(second)) for i in range(len(first)) if labels[i, j]]
-    paths = [_keypoints(scene, models, first[i], second[j], quirks) for i, j in pairs]
+    test_time = not quirks.consistent_test_features
+
+    def free_of(k):
+        return ts.direction_free(scene, k, test_time=test_time)
+
+    paths = [path_segments(scene, models, (first[i], second[j]), free_of) for i, j in pairs]
     occluders = ts.path_occluders(scene, quirks.walls_as_bl)
     estimated = [
         _arm_along(
@@ -182,22 +187,24 @@ def plan(
     )
 
 
-def _keypoints(scene: ts.Scene, models: Models, e1: Element, e2: Element, quirks: Quirks):
-    """The segments of one candidate path, new locations inserted (§8 step 3)."""
+def path_segments(scene, models: Models, elements, free_of) -> list[tuple]:
+    """The segments of one candidate path, new locations inserted (§8 step 3): per segment
+    (action, label, start_c, end_c, end_is_object, moved_to). `scene` is a two-row or a
+    general scene (start, target and obstacle rectangles, names); `free_of(k)` the
+    direction-block free fractions (8,) of obstacle k."""
     target_corner = scene.target_bl[:2]
-    segments = []  # (action, label, start_c, end_c, end_is_object, moved_to)
+    segments = []
     start_c = np.array([*scene.start, 0.0, 0.0])
     hand = scene.start
-    for e in (e1, e2):
+    for e in elements:
         if e.kind == "gap":
             segments.append(("gap", f"gap {e.index + 1}", start_c, e.rect_c, False, None))
             start_c, hand = e.rect_c, e.rect_c[:2]
             continue
         bl = scene.obstacles_bl[e.index]
-        free = ts.direction_free(scene, e.index, test_time=not quirks.consistent_test_features)
         hand_dir = g.dir8(hand, bl[:2]) or "none"
         target_dir = g.dir8(bl[:2], target_corner) or "none"
-        block = models.direction(free, hand_dir, target_dir)
+        block = models.direction(free_of(e.index), hand_dir, target_dir)
         new_c = new_location(bl, block)
         segments.append(("object", scene.names[e.index], start_c, e.rect_c, True, block))
         segments.append(("new_location", "new location", e.rect_c, new_c, False, None))
