@@ -149,6 +149,8 @@ stages:
     - logs/evaluate.rrd
     - reports/s_hlp_by_participant.png:
         cache: false
+    - reports/s_hlp_vs_object_rate.png:
+        cache: false
     - reports/confusion_reference.png:
         cache: false
     - reports/confusion_corrected.png:
@@ -184,6 +186,11 @@ stages:
         template: bar_horizontal
         x: reference
         y: participant
+    - reports/s_hlp_vs_object_rate.csv:
+        cache: false
+        template: scatter
+        x: object_rate
+        y: s_hlp
   deploy:
     cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --cache data/deploy_cache
     deps:

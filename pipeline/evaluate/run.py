@@ -7,6 +7,8 @@ Outputs:
     <reports>/generalisation.json/.md/.png  the general mode on every block, with baselines
     <reports>/s_hlp_by_participant.csv/.png   mean s_HLP per held-out participant and mode
     <reports>/confusion_<mode>.csv/.png       human vs planned decision per row (DVC plot)
+    <reports>/s_hlp_vs_object_rate.csv/.png   per held-out participant: how often they moved
+                                              an obstacle in a row, and their s_HLP (DVC plot)
 """
 
 from __future__ import annotations
@@ -52,16 +54,16 @@ HOW = {
 
 
 def aggregate(df: pd.DataFrame) -> dict:
-    """Table I metrics over a set of per-trial results."""
+    """Table I metrics over a set of per-trial results (None where a ratio has no cases)."""
+    others = df["interaction"] != "[1 1]"
     return {
-        "cg_accuracy": float(df["gap_correct"].sum() / df["gaps"].sum()),
-        "co_accuracy": float(df["object_correct"].sum() / df["objects"].sum()),
+        "cg_accuracy": _ratio(df["gap_correct"].sum(), df["gaps"].sum()),
+        "co_accuracy": _ratio(df["object_correct"].sum(), df["objects"].sum()),
         "s_hlp": float(df["s_hlp"].mean()),
         "i_d": float((df["d1"].mean() + df["d2"].mean()) / 2),
         "i_e": float((df["e1"].mean() + df["e2"].mean()) / 2),
-        "cg_accuracy_without_both_object_rows": float(
-            df.loc[df["interaction"] != "[1 1]", "gap_correct"].sum()
-            / df.loc[df["interaction"] != "[1 1]", "gaps"].sum()
+        "cg_accuracy_without_both_object_rows": _ratio(
+            df.loc[others, "gap_correct"].sum(), df.loc[others, "gaps"].sum()
         ),
         "trials": len(df),
         "config_rmse_sh": _rmse(df, "sh"),
@@ -69,19 +71,80 @@ def aggregate(df: pd.DataFrame) -> dict:
     }
 
 
+def _ratio(num, den) -> float | None:
+    return float(num / den) if den else None
+
+
 def _rmse(df, angle) -> float | None:
     n = df["config_count"].sum()
     return float(np.sqrt(df[f"config_sq_error_{angle}"].sum() / n)) if n else None
 
 
-def fold_metrics(df: pd.DataFrame, mode: str, folds: int) -> list[dict]:
-    """Per fold; in reference mode pooled over folds 0..k as the authors' code does (Q29)."""
+def fold_parts(df: pd.DataFrame, mode: str, folds: int) -> list[pd.DataFrame]:
+    """Each fold's trials; in reference mode pooled over folds 0..k as the authors' code
+    does (Q29)."""
     pooled = not quirks(mode).paper_metric
-    out = []
-    for k in range(folds):
-        part = df[df["fold"] <= k] if pooled else df[df["fold"] == k]
-        out.append(aggregate(part))
+    return [df[df["fold"] <= k] if pooled else df[df["fold"] == k] for k in range(folds)]
+
+
+def fold_metrics(df: pd.DataFrame, mode: str, folds: int) -> list[dict]:
+    """Table I's metrics per fold (`fold_parts`)."""
+    return [aggregate(part) for part in fold_parts(df, mode, folds)]
+
+
+def over_folds(per_fold: list[dict], keys=tuple(PAPER)) -> dict:
+    """Mean and std (ddof 1) over the folds of each metric in `keys`."""
+    return {
+        k: {
+            "mean": float(np.mean([f[k] for f in per_fold])),
+            "std": float(np.std([f[k] for f in per_fold], ddof=1)) if len(per_fold) > 1 else 0.0,
+        }
+        for k in keys
+    }
+
+
+def shared_scene(df: pd.DataFrame, trials: pd.DataFrame) -> np.ndarray:
+    """(len(df),) bool: the trial is one of the scenes every participant saw (shared_trial)."""
+    flags = trials[["participant", "trial", "shared_trial"]]
+    merged = df[["participant", "trial"]].merge(flags, on=["participant", "trial"], how="left")
+    return merged["shared_trial"].fillna(False).to_numpy(bool)
+
+
+def by_scene_kind(df: pd.DataFrame, trials: pd.DataFrame, mode: str, folds: int) -> dict:
+    """Table I's metrics on the shared scenes (seen by every participant, so a training
+    participant may have done the same scene) and on the others, each over the folds that
+    have such test trials."""
+    shared = shared_scene(df, trials)
+    out = {}
+    for kind, mask in (("shared", shared), ("not_shared", ~shared)):
+        part = df[mask]
+        per_fold = [
+            aggregate(p)
+            for p in fold_parts(part, mode, folds)
+            if p["gaps"].sum() and p["objects"].sum()
+        ]
+        out[kind] = {"trials": int(mask.sum()), **(over_folds(per_fold) if per_fold else {})}
     return out
+
+
+def participant_style(df: pd.DataFrame) -> pd.DataFrame:
+    """Per held-out participant and mode: the share of rows where the person moved an
+    obstacle (`object_rate`), the planner's share, and the mean s_HLP."""
+    rows = df.assign(
+        human_objects=(df["human_row1"] == "object").astype(int)
+        + (df["human_row2"] == "object").astype(int),
+        plan_objects=(df["plan_row1"] == "object").astype(int)
+        + (df["plan_row2"] == "object").astype(int),
+    )
+    g = rows.groupby(["mode", "participant"])
+    return pd.DataFrame(
+        {
+            "object_rate": g["human_objects"].sum() / (2 * g.size()),
+            "plan_object_rate": g["plan_objects"].sum() / (2 * g.size()),
+            "s_hlp": g["s_hlp"].mean(),
+            "trials": g.size(),
+        }
+    ).reset_index()
 
 
 def human_ceiling(demos: pd.DataFrame, trials: pd.DataFrame) -> dict:
@@ -214,21 +277,26 @@ def table1_report(df: pd.DataFrame, trials: pd.DataFrame, seg_dir, modes, folds:
         "human_ceiling": human_ceiling(ref_demos, trials),
     }
     for mode in modes:
-        per_fold = fold_metrics(df[df["mode"] == mode], mode, folds)
-        summary = {
-            k: {
-                "mean": float(np.mean([f[k] for f in per_fold])),
-                "std": float(np.std([f[k] for f in per_fold], ddof=1)) if folds > 1 else 0.0,
-            }
-            for k in PAPER
-        }
+        mine = df[df["mode"] == mode]
+        per_fold = fold_metrics(mine, mode, folds)
+        style = participant_style(mine)
         report["modes"][mode] = {
-            "table1": summary,
+            "table1": over_folds(per_fold),
             "per_fold": per_fold,
             "pooling": "cumulative over folds 0..k (Q29)"
             if not quirks(mode).paper_metric
             else "per fold",
-            "all_test_trials": aggregate(df[df["mode"] == mode]),
+            "all_test_trials": aggregate(mine),
+            "by_scene_kind": by_scene_kind(mine, trials, mode, folds),
+            "participants": {
+                "object_rate_range": [
+                    float(style["object_rate"].min()),
+                    float(style["object_rate"].max()),
+                ],
+                "s_hlp_object_rate_correlation": float(style["s_hlp"].corr(style["object_rate"]))
+                if len(style) > 2
+                else None,
+            },
         }
     return report
 
@@ -239,6 +307,8 @@ def write_reports(report: dict, df: pd.DataFrame, modes, reports_dir: Path) -> N
     per_p = df.groupby(["participant", "mode"])["s_hlp"].mean().unstack()
     with atomic_file(reports_dir / "s_hlp_by_participant.csv") as tmp:
         per_p.to_csv(tmp)
+    with atomic_file(reports_dir / "s_hlp_vs_object_rate.csv") as tmp:
+        participant_style(df).round(6).to_csv(tmp, index=False)
     for mode in modes:
         part = df[df["mode"] == mode]
         conf = pd.DataFrame(
@@ -311,6 +381,38 @@ def table1_markdown(report: dict) -> str:
                 f"{f['co_accuracy']:.3f} | {f['s_hlp']:.3f} | {f['i_d']:.3f} | "
                 f"{f['i_e']:.3f} |"
             )
+    kinds = {"shared": "shared scenes", "not_shared": "other scenes"}
+    lines += [
+        "",
+        "## By scene kind",
+        "",
+        "The 30 shared scenes were done by every participant, so a test participant's shared "
+        "scene was also in the training participants' data; the other scenes were not shared "
+        "across participants. Mean ± std over folds.",
+        "",
+        "| mode | scenes | test trials | Cg | Co | s_HLP | I(D_n) | I(E_n) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for m in modes:
+        for kind, r in report["modes"][m]["by_scene_kind"].items():
+            cells = [f"{r[k]['mean']:.3f} ± {r[k]['std']:.3f}" if k in r else "–" for k in names]
+            lines.append(f"| {m} | {kinds[kind]} | {r['trials']} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## Participant style",
+        "",
+        "Per held-out participant, the share of rows in which they moved an obstacle against "
+        "their mean s_HLP (`s_hlp_vs_object_rate.csv`, `.png`).",
+        "",
+    ]
+    for m in modes:
+        st = report["modes"][m]["participants"]
+        lo, hi = st["object_rate_range"]
+        corr = st["s_hlp_object_rate_correlation"]
+        lines.append(
+            f"- {m}: object rate {lo:.2f} to {hi:.2f}; correlation of s_HLP with it "
+            + ("–" if corr is None else f"{corr:+.2f}")
+        )
     c = report["human_ceiling"]
     lines += [
         "",
@@ -339,6 +441,20 @@ def _plots(df: pd.DataFrame, modes, reports_dir: Path) -> None:
     plt.tight_layout()
     plt.savefig(reports_dir / "s_hlp_by_participant.png", dpi=100)
     plt.close()
+    style = participant_style(df)
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for mode, g in style.groupby("mode"):
+        ax.scatter(g["object_rate"], g["s_hlp"], label=f"{mode}: s_HLP", alpha=0.8)
+    ax.set_xlabel("share of rows in which the participant moved an obstacle")
+    ax.set_ylabel("mean s_HLP over their test trials")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_title("s_HLP against participant style")
+    ax.legend(loc="lower left")
+    plt.tight_layout()
+    with atomic_file(reports_dir / "s_hlp_vs_object_rate.png") as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
     for mode in modes:
         part = df[df["mode"] == mode]
         actual = np.concatenate([part["human_row1"], part["human_row2"]])
