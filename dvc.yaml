@@ -97,6 +97,7 @@ stages:
     - pipeline/schemas.py
     - pipeline/tables.py
     - pipeline/train/__init__.py
+    - pipeline/train/fold.py
     - pipeline/train/learners.py
     - pipeline/train/run.py
     - pipeline/train/sampling.py
@@ -109,9 +110,58 @@ stages:
     outs:
     - models
     - logs/train.rrd
-  evaluate:
-    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --out data/evaluated --reports reports --rrd logs/evaluate.rrd
+  select:
+    cmd: hlp select --ingest data/ingested --segmented data/segmented --models models --out selectors
     deps:
+    - data/ingested/trials.parquet
+    - data/ingested/frames
+    - data/ingested/objects.parquet
+    - data/ingested/interactions.parquet
+    - data/segmented/reference
+    - data/segmented/corrected
+    - models
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/arm.py
+    - pipeline/core/examples.py
+    - pipeline/core/geometry.py
+    - pipeline/core/layout.py
+    - pipeline/core/layout_segmentation.py
+    - pipeline/core/metric.py
+    - pipeline/core/modes.py
+    - pipeline/core/planner.py
+    - pipeline/core/segmentation.py
+    - pipeline/core/selection.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/demos.py
+    - pipeline/errors.py
+    - pipeline/ingested.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/schemas.py
+    - pipeline/segmented.py
+    - pipeline/select
+    - pipeline/tables.py
+    - pipeline/train/__init__.py
+    - pipeline/train/adapter.py
+    - pipeline/train/fold.py
+    - pipeline/train/learners.py
+    - pipeline/train/sampling.py
+    - pipeline/train/selector.py
+    - pipeline/train/splits.py
+    - pipeline/train/store.py
+    params:
+    - select
+    - train
+    outs:
+    - selectors
+  evaluate:
+    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --selectors selectors --out data/evaluated --reports reports --rrd logs/evaluate.rrd
+    deps:
+    - selectors
     - data/ingested/trials.parquet
     - data/segmented/reference
     - data/segmented/corrected
@@ -134,12 +184,14 @@ stages:
     - pipeline/params.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/segmented.py
     - pipeline/tables.py
     - pipeline/timings.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
     - pipeline/train/learners.py
     - pipeline/train/sampling.py
+    - pipeline/train/selector.py
     - pipeline/train/splits.py
     - pipeline/train/store.py
     params:
@@ -203,6 +255,7 @@ stages:
     - pipeline/core/geometry.py
     - pipeline/core/modes.py
     - pipeline/core/planner.py
+    - pipeline/core/selection.py
     - pipeline/core/taskspace.py
     - pipeline/dataset.py
     - pipeline/deploy

@@ -53,6 +53,17 @@ train:
   gp_active_set: 1000
   workers: 2
 
+select:
+  # The learned path selector (docs/decisions.md, "Select"): per fold of these modes, trained
+  # on candidate paths that learners trained without each inner group planned for that group.
+  modes:
+    - corrected
+  inner_groups: 3
+  inner_mc_splits: 1
+  alpha: 10.0
+  seed: 1
+  workers: 2
+
 deploy:
   # generalisation_1 (Table II) and generalisation_2_{5,7,9} (Table III)
   conditions:

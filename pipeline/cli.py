@@ -20,6 +20,7 @@ from pipeline.params import (
     DeployParams,
     IngestParams,
     SegmentParams,
+    SelectParams,
     TrainParams,
     read,
 )
@@ -55,8 +56,9 @@ def _segment(args: argparse.Namespace) -> int:
 
         save_segment_recording(args.inp, params.rerun_demos, params.rerun_mode, args.rrd)
     for mode, r in report["modes"].items():
+        demos = r["segmented"] + r["rejected"]
         print(
-            f"segment [{mode}]: {report['demos']} demos, {r['segmented']} segmented, "
+            f"segment [{mode}]: {demos} demos, {r['segmented']} segmented, "
             f"{r['rejected']} rejected {json.dumps(r.get('rejected_by_reason', {}))}",
             file=sys.stderr,
         )
@@ -92,6 +94,25 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _select(args: argparse.Namespace) -> int:
+    from pipeline.select.run import run
+
+    params = read(SelectParams, args.params, _workers(args))
+    train = read(TrainParams, args.params)
+    t0 = time.perf_counter()
+    report = run(params, train, args.ingest, args.segmented, args.models, args.out, args.quiet)
+    for mode, folds in report["modes"].items():
+        for fold, v in folds.items():
+            print(
+                f"select [{mode} {fold}]: inner-group s_HLP learned {v['s_hlp_learned']:.3f}, "
+                f"least collision {v['s_hlp_least_collision']:.3f}, "
+                f"oracle {v['s_hlp_oracle']:.3f} over {v['trials']} trials",
+                file=sys.stderr,
+            )
+    print(f"select: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from pipeline.evaluate.run import run
 
@@ -107,18 +128,20 @@ def _evaluate(args: argparse.Namespace) -> int:
         modes,
         workers=workers,
         quiet=args.quiet,
+        selectors_dir=args.selectors,
     )
     if args.rrd:
         from pipeline.evaluate.view import save_recording
 
         save_recording(args.rrd, args.ingest, args.segmented, args.models, modes[0], 4)
     for mode, r in report.get("modes", {}).items():
-        t = r["table1"]
-        print(
-            f"evaluate [{mode}]: "
-            + ", ".join(f"{k} {v['mean']:.3f}±{v['std']:.3f}" for k, v in t.items()),
-            file=sys.stderr,
-        )
+        for name, t in (("", r["table1"]), (" learned selection", r.get("learned_selection"))):
+            if t:
+                print(
+                    f"evaluate [{mode}{name}]: "
+                    + ", ".join(f"{k} {v['mean']:.3f}±{v['std']:.3f}" for k, v in t.items()),
+                    file=sys.stderr,
+                )
     for block, entry in report.get("generalisation", {}).get("blocks", {}).items():
         m = entry["methods"]
         print(
@@ -239,12 +262,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
+    p = sub.add_parser("select", help="the learned path selector per mode and fold")
+    p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
+    p.add_argument("--segmented", default="data/segmented", help="segment output folder")
+    p.add_argument("--models", default="models", help="train output folder (its splits)")
+    p.add_argument("--out", default="selectors", help="selectors folder (replaced atomically)")
+    p.add_argument("--params", default="params.yaml", help="params file (sections select, train)")
+    p.add_argument("--workers", type=int, default=None, help="override select.workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_select)
+
     p = sub.add_parser("evaluate", help="plan held-out participants' demos, Table I")
     p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
     p.add_argument("--segmented", default="data/segmented", help="segment output folder")
     p.add_argument("--models", default="models", help="train output folder")
     p.add_argument("--out", default="data/evaluated", help="per-trial results folder")
     p.add_argument("--reports", default="reports", help="where table1.json/.md and plots go")
+    p.add_argument(
+        "--selectors",
+        default=None,
+        help="select output folder: Table I also with the learned selection",
+    )
     p.add_argument("--rrd", default=None, help="write logs/evaluate.rrd (4 test trials)")
     p.add_argument("--params", default="params.yaml", help="params file")
     p.add_argument("--workers", type=int, default=None, help="worker processes")

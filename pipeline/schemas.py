@@ -406,12 +406,14 @@ def _eval_fields() -> list[pa.Field]:
 
 def _general_fields() -> list[pa.Field]:
     """The generalised model's columns (mode `general`, any number of rows; null for the
-    two-row modes except method, which is `hlp` for them)."""
+    two-row modes except method: `hlp`, the paper's least-collision selection, or
+    `hlp_learned`, the learned selector's)."""
     return [
         _f(
             "method",
             pa.string(),
-            doc="hlp | line (straight-line rule) | random (valid plan) | hlp_oracle (diagnostic)",
+            doc="hlp | hlp_learned (two-row modes, learned selection) | line (straight-line "
+            "rule) | random (valid plan) | hlp_oracle (diagnostic)",
         ),
         _f("rows", pa.int16(), doc="rows found"),
         _f("human", pa.string(), doc="per row the person's element, ' > '-joined"),

@@ -14,6 +14,7 @@ import numpy as np
 
 from pipeline.core import arm
 from pipeline.core import geometry as g
+from pipeline.core import selection as sel
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import Quirks
 
@@ -76,6 +77,8 @@ class Plan:
     object_labels: np.ndarray  # raw Co output per obstacle
     candidate_paths: int
     path_collisions: tuple[float, ...]
+    candidates: tuple[tuple[Element, Element], ...] = ()  # every candidate path, in order
+    candidate_features: np.ndarray | None = None  # (candidates, len(selection.FEATURES))
 
 
 def new_location(rect_bl: np.ndarray, block: str, alpha: float = g.ALPHA) -> np.ndarray:
@@ -113,11 +116,13 @@ def plan(
     start_joints: dict[str, np.ndarray],
     quirks: Quirks,
     min_gap_width: float = 0.0,
+    selector: sel.Selector | None = None,
 ) -> Plan:
     """Plan a reach (§8): candidates, path classification, keypoints, arm, selection.
 
     Gaps narrower than `min_gap_width` [m] are closed (never candidates): a robot's scene
-    abstraction for a hand wider than a person's; the learned models are unchanged.
+    abstraction for a hand wider than a person's; the learned models are unchanged. The
+    path with the least arm collision is chosen (§8 step 4), or `selector`'s best.
     """
     gap_labels, gap_scores = models.gaps(ts.gap_features(scene))
     obj_labels, obj_scores = models.objects(ts.object_features(scene))
@@ -173,7 +178,18 @@ def plan(
         for path in paths
     ]
     collisions = [c for _, c in estimated]
-    best = int(np.argmin(collisions)) if len(paths) > 1 else 0
+    candidates = tuple((first[i], second[j]) for i, j in pairs)
+    features = sel.candidate_features(
+        candidates,
+        gap_scores,
+        obj_scores,
+        scene.gap_row,
+        scene.obstacle_row,
+        np.array([scores[i, j] for i, j in pairs]),
+        collisions,
+        float(scene.start[0]),
+    )
+    best = sel.choose(features, collisions, selector)
     i, j = pairs[best]
     return Plan(
         steps=tuple(estimated[best][0]),
@@ -184,6 +200,8 @@ def plan(
         object_labels=np.asarray(obj_labels),
         candidate_paths=len(paths),
         path_collisions=tuple(collisions),
+        candidates=candidates,
+        candidate_features=features,
     )
 
 

@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow.compute as pc
 
 from pipeline import schemas, tables
+from pipeline import timings as timings_file
 from pipeline.atomic import atomic_file
 from pipeline.core import arm, metric
 from pipeline.core import layout as lay
@@ -198,7 +199,6 @@ def report(df, demos, test: list[list[str]]) -> dict:
             "ood_rows": int(h["ood_rows"].sum()),
             "rows": int(h["rows"].sum()),
             "zero_row_trials": int((h["rows"] == 0).sum()),
-            "plan_ms_median": float(h["plan_seconds"].median() * 1e3) if len(h) else None,
         }
         out["blocks"][block] = entry
     out["targets"] = targets(out["blocks"])
@@ -261,6 +261,16 @@ def write(report: dict, df, reports_dir: Path) -> None:
     with atomic_file(reports_dir / "generalisation.md") as tmp:
         tmp.write_text(markdown(report))
     _plot(report, reports_dir / "generalisation.png")
+    hlp = df[df["method"] == "hlp"]
+    timings_file.write(  # not a tracked report: a rerun must not change those
+        reports_dir,
+        "generalisation",
+        {
+            "plan_ms_median": {
+                block: float(g["plan_seconds"].median() * 1e3) for block, g in hlp.groupby("block")
+            }
+        },
+    )
 
 
 def _plot(report: dict, path: Path) -> None:
@@ -327,8 +337,7 @@ def markdown(report: dict) -> str:
         lines.append(
             f"- {block}: {h['ood_trials']} of {h['planned']} plans with such a row; "
             f"{h['ood_rows']} of {h['rows']} rows; refused: {entry['refused_by_reason'] or 'none'};"
-            f" plans without rows: {h['zero_row_trials']}; plan time median "
-            f"{h['plan_ms_median']:.1f} ms"
+            f" plans without rows: {h['zero_row_trials']}"
         )
     lines += [
         "",

@@ -199,8 +199,11 @@ def run(
     modes,
     workers: int = 2,
     quiet: bool = False,
+    selectors_dir=None,
 ) -> dict:
-    """Evaluate every (mode, fold); write the per-trial table, Table I and plots."""
+    """Evaluate every (mode, fold); write the per-trial table, Table I and plots. With
+    `selectors_dir` (the select stage's output), the modes it has selectors for are also
+    planned with the learned selection."""
     models_dir = Path(models_dir)
     if not (models_dir / "splits.parquet").exists():
         raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
@@ -222,7 +225,8 @@ def run(
             quiet=quiet,
         ):
             rows += fold_rows
-    jobs = [(*dirs, m, k, test[k]) for m in table_modes for k in range(folds)]
+    selectors = None if selectors_dir is None else str(selectors_dir)
+    jobs = [(*dirs, m, k, test[k], selectors) for m in table_modes for k in range(folds)]
     for _, fold_rows in parallel.run_tasks(
         evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
     ):
@@ -241,15 +245,22 @@ def run(
         "evaluated trials",
     )
     df = table.to_pandas()
+    trials = ingested.trials(ingest_dir).to_pandas()
     report = {}
+    two_row = df[df["mode"].isin(table_modes)]
+    paper_rule = two_row[two_row["method"] == "hlp"]
     if table_modes:
         report = table1_report(
-            df[df["mode"].isin(table_modes)],
-            ingested.trials(ingest_dir).to_pandas(),
+            paper_rule,
+            trials,
             seg_dir,
             table_modes,
             folds,
         )
+        for mode in table_modes:
+            learned = two_row[(two_row["mode"] == mode) & (two_row["method"] == "hlp_learned")]
+            if len(learned):
+                report["modes"][mode] |= learned_report(learned, paper_rule, trials, mode, folds)
     if general:
         demos = tables.read(Path(seg_dir) / "general" / "demos.parquet", schemas.LAYOUT_DEMOS)
         report["generalisation"] = generalisation.report(
@@ -259,10 +270,34 @@ def run(
         pq.write_table(table, tmp / "trials.parquet")
     reports_dir = Path(reports_dir)
     if table_modes:
-        write_reports(report, df[df["mode"].isin(table_modes)], table_modes, reports_dir)
+        write_reports(report, paper_rule, table_modes, reports_dir)
     if general:
         generalisation.write(report["generalisation"], df[df["mode"] == "general"], reports_dir)
     return report
+
+
+def learned_report(
+    learned: pd.DataFrame, paper_rule: pd.DataFrame, trials: pd.DataFrame, mode: str, folds: int
+) -> dict:
+    """Table I's metrics with the learned selection (the same plans' candidates), by scene
+    kind too, and how often it chose another path than the least-collision rule."""
+    keys = ["fold", "participant", "trial"]
+    both = learned.merge(
+        paper_rule[[*keys, "plan_element1", "plan_element2", "plan_row1", "plan_row2"]],
+        on=keys,
+        suffixes=("", "_rule"),
+    )
+    differs = (
+        (both["plan_row1"] != both["plan_row1_rule"])
+        | (both["plan_row2"] != both["plan_row2_rule"])
+        | (both["plan_element1"] != both["plan_element1_rule"])
+        | (both["plan_element2"] != both["plan_element2_rule"])
+    )
+    return {
+        "learned_selection": over_folds(fold_metrics(learned, mode, folds)),
+        "learned_selection_by_scene_kind": by_scene_kind(learned, trials, mode, folds),
+        "learned_selection_changed_share": float(differs.mean()),
+    }
 
 
 def table1_report(df: pd.DataFrame, trials: pd.DataFrame, seg_dir, modes, folds: int) -> dict:
@@ -397,6 +432,37 @@ def table1_markdown(report: dict) -> str:
         for kind, r in report["modes"][m]["by_scene_kind"].items():
             cells = [f"{r[k]['mean']:.3f} ± {r[k]['std']:.3f}" if k in r else "–" for k in names]
             lines.append(f"| {m} | {kinds[kind]} | {r['trials']} | " + " | ".join(cells) + " |")
+    learned = [m for m in modes if "learned_selection" in report["modes"][m]]
+    if learned:
+        lines += [
+            "",
+            "## Selection: the paper's least-collision rule against the learned selector",
+            "",
+            "The same candidate paths; the learned selector (`hlp select`) was trained on "
+            "candidates that learners trained without each inner group of the fold's training "
+            "participants planned for that group. Mean ± std over folds.",
+            "",
+            "| mode | selection | s_HLP | I(D_n) | I(E_n) | s_HLP shared scenes | "
+            "s_HLP other scenes | plans changed |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for m in learned:
+            r = report["modes"][m]
+            for name, t, kind, changed in (
+                ("least collision (paper)", r["table1"], r["by_scene_kind"], "–"),
+                (
+                    "learned",
+                    r["learned_selection"],
+                    r["learned_selection_by_scene_kind"],
+                    f"{r['learned_selection_changed_share']:.1%}",
+                ),
+            ):
+                cells = [f"{t[k]['mean']:.3f} ± {t[k]['std']:.3f}" for k in ("s_hlp", "i_d", "i_e")]
+                cells += [
+                    f"{kind[k]['s_hlp']['mean']:.3f}" if "s_hlp" in kind[k] else "–"
+                    for k in ("shared", "not_shared")
+                ]
+                lines.append(f"| {m} | {name} | " + " | ".join(cells) + f" | {changed} |")
     lines += [
         "",
         "## Participant style",

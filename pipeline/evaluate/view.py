@@ -16,7 +16,7 @@ from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
 from pipeline.dataset import display_name
-from pipeline.evaluate.planning import human_of, segmented_demos, start_state
+from pipeline.segmented import human_of, segmented_demos, start_state
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.splits import fold_participants
 

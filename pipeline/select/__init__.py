@@ -1,0 +1,1 @@
+"""Select stage: the learned path selector per mode and fold, from nested training groups."""

@@ -1,0 +1,131 @@
+"""The select stage: a learned path selector per (mode, fold) (`pipeline/train/selector.py`).
+
+Outputs, under `out` (`selectors/` in dvc.yaml):
+    <mode>/fold_<k>/selector.skops, .json   the selector and its card (inner groups,
+                                            validation on the training participants)
+    <mode>/fold_<k>/candidates.parquet      its training rows: every candidate path of
+                                            every inner group's plans, features and s_HLP
+    report.json                             the cards' validation, per mode and fold
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from pipeline import parallel, schemas, tables
+from pipeline.atomic import atomic_dir, claims
+from pipeline.core import metric as M
+from pipeline.core.modes import quirks
+from pipeline.core.planner import plan
+from pipeline.errors import SourceError
+from pipeline.params import SelectParams, TrainParams
+from pipeline.segmented import human_of, segmented_demos, start_state
+from pipeline.train import selector as S
+from pipeline.train.adapter import TrainedModels
+from pipeline.train.fold import train_fold
+from pipeline.train.splits import fold_participants
+
+
+def group_candidates(
+    ingest_dir: str,
+    seg_dir: str,
+    mode: str,
+    fold: int,
+    group: int,
+    held: list[str],
+    rest: list[str],
+    train: TrainParams,
+    inner_mc_splits: int,
+) -> list[dict]:
+    """Rows of every candidate path HLP plans for `held`'s demos with learners trained on
+    `rest` only."""
+    q = quirks(mode)
+    inner = train.model_copy(update={"mc_splits": inner_mc_splits})
+    inner_fold = 1000 + 10 * fold + group  # its own random stream (train.fold.fold_seed)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="hlp-select-") as tmp:
+        train_fold(seg_dir, tmp, mode, inner_fold, rest, inner)
+        models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode)
+        for p in held:
+            for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
+                scene = demo.inp.scene
+                lengths, config, joints = start_state(demo.inp, row)
+                result = plan(scene, models, lengths, config, joints, q)
+                human = human_of(row, scene)
+                for k, (e1, e2) in enumerate(result.candidates):
+                    score = M.score_elements(human, (e1.kind, e2.kind), (e1.index, e2.index))
+                    rows.append(
+                        {
+                            "participant": p,
+                            "trial": demo.trial,
+                            "group": group,
+                            "candidate": k,
+                            **dict(zip(S.FEATURES, result.candidate_features[k], strict=True)),
+                            "s_hlp": score.s_hlp,
+                        }
+                    )
+    return rows
+
+
+@claims("select", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))
+def run(
+    params: SelectParams,
+    train: TrainParams,
+    ingest_dir,
+    seg_dir,
+    models_dir,
+    out_dir,
+    quiet: bool = False,
+) -> dict:
+    """Generate every inner group's candidates (in parallel), fit and save each selector."""
+    models_dir = Path(models_dir)
+    if not (models_dir / "splits.parquet").exists():
+        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
+    for mode in params.modes:
+        if not (Path(seg_dir) / mode / "demos.parquet").exists():
+            raise SourceError(f"'{seg_dir}' has no {mode} demos; run `hlp segment` first")
+    splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
+    folds = int(max(splits.column("fold").to_pylist())) + 1
+    groups = {
+        k: S.inner_groups(
+            fold_participants(splits, k, "train"), params.inner_groups, params.seed, k
+        )
+        for k in range(folds)
+    }
+    jobs = [
+        (
+            str(ingest_dir),
+            str(seg_dir),
+            mode,
+            k,
+            g,
+            held,
+            sorted(p for other in groups[k] if other is not held for p in other),
+            train,
+            params.inner_mc_splits,
+        )
+        for mode in params.modes
+        for k in range(folds)
+        for g, held in enumerate(groups[k])
+    ]
+    rows: dict[tuple[str, int], list[dict]] = {}
+    for job, result in parallel.run_tasks(
+        group_candidates, jobs, workers=params.workers, desc="select", unit="group", quiet=quiet
+    ):
+        rows.setdefault((job[2], job[3]), []).extend(result)
+    report: dict = {"modes": {}}
+    with atomic_dir(out_dir, "select") as tmp:
+        for (mode, k), fold_rows in sorted(rows.items()):
+            df = pd.DataFrame(fold_rows).sort_values(["group", "participant", "trial", "candidate"])
+            df = df.reset_index(drop=True)
+            folder = tmp / mode / f"fold_{k}"
+            folder.mkdir(parents=True)
+            df.to_parquet(folder / "candidates.parquet", index=False)
+            card = S.save(df, folder, mode, k, groups[k], params)
+            report["modes"].setdefault(mode, {})[f"fold_{k}"] = card["validation"]
+        (tmp / "report.json").write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    return report
