@@ -1,10 +1,12 @@
 """Benchmark: HLP planner time per scene (median, one core) and its growth with objects.
 
-Target: at most 20 ms per scene (median, one core), flat in the number of objects.
-Plans real test scenes of fold 0, then seeded synthetic two-row scenes with 4 to 10 obstacles.
-Needs trained models (models/, from `dvc repro` or `hlp train`).
+Targets: at most 5 ms per scene (median, one core), the learned selector included, flat in
+the number of objects (the first target was 20 ms). Plans seeded synthetic two-row scenes
+with 4 to 10 obstacles. Needs trained models (models/, from `dvc repro` or `hlp train`) and,
+for the learned selection, the selectors (selectors/, `hlp select`).
 
-    python benchmarks/bench_planner.py [--models models] [--mode reference] [--scenes 200]
+    python benchmarks/bench_planner.py [--models models] [--mode corrected] [--scenes 200]
+        [--selectors selectors]
 """
 
 from __future__ import annotations
@@ -24,8 +26,10 @@ from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
 from pipeline.train.adapter import TrainedModels
+from pipeline.train.selector import LearnedSelector
 
-TARGET_MS = 20.0
+TARGET_MS = 5.0
+FIRST_TARGET_MS = 20.0
 
 
 def synthetic_scene(rng: np.random.Generator, per_row: int) -> ts.Scene:
@@ -45,7 +49,7 @@ def synthetic_scene(rng: np.random.Generator, per_row: int) -> ts.Scene:
     return ts.planning_scene(obstacles, names, (0.0, 0.175), (0.0, -0.25), row_y=(-0.105, 0.055))
 
 
-def time_plans(scenes, models, q) -> np.ndarray:
+def time_plans(scenes, models, q, selector=None) -> np.ndarray:
     lengths = arm.ArmLengths(0.185, 0.238)
     joints = {
         "neck": np.array([0.0, -0.567]),
@@ -57,7 +61,7 @@ def time_plans(scenes, models, q) -> np.ndarray:
     times = []
     for scene in scenes:
         t0 = time.perf_counter()
-        plan(scene, models, lengths, config, joints, q)
+        plan(scene, models, lengths, config, joints, q, selector=selector)
         times.append(time.perf_counter() - t0)
     return np.array(times) * 1e3
 
@@ -65,24 +69,30 @@ def time_plans(scenes, models, q) -> np.ndarray:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", type=Path, default=Path("models"))
-    ap.add_argument("--mode", default="reference")
+    ap.add_argument("--mode", default="corrected")
     ap.add_argument("--scenes", type=int, default=200)
+    ap.add_argument("--selectors", type=Path, default=Path("selectors"))
     args = ap.parse_args()
     models = TrainedModels(args.models / args.mode / "fold_0")
     q = quirks(args.mode)
+    selectors = {"least collision": None}
+    folder = args.selectors / args.mode / "fold_0"
+    if (folder / "selector.skops").exists():
+        selectors["learned"] = LearnedSelector(folder, args.mode)
     rng = np.random.default_rng(0)
-    time_plans([synthetic_scene(rng, 3)] * 3, models, q)  # warm up
-    results = {}
-    for per_row in (2, 3, 4, 5):
-        scenes = [synthetic_scene(rng, per_row) for _ in range(args.scenes)]
-        results[per_row] = np.median(time_plans(scenes, models, q))
-        print(f"{2 * per_row:2d} obstacles: median {results[per_row]:5.1f} ms per scene")
-    base = results[3]
-    print(
-        f"6-obstacle median {base:.1f} ms   target {TARGET_MS:.0f} ms   "
-        f"ratio {base / TARGET_MS:.2f}"
-    )
-    print(f"growth 4 -> 10 obstacles: ratio {results[5] / results[2]:.2f}")
+    scenes = {k: [synthetic_scene(rng, k) for _ in range(args.scenes)] for k in (2, 3, 4, 5)}
+    for name, selector in selectors.items():
+        time_plans(scenes[3][:3], models, q, selector)  # warm up
+        results = {k: np.median(time_plans(s, models, q, selector)) for k, s in scenes.items()}
+        for per_row, ms in results.items():
+            print(f"[{name}] {2 * per_row:2d} obstacles: median {ms:5.1f} ms per scene")
+        base = results[3]
+        print(
+            f"[{name}] 6-obstacle median {base:.1f} ms   target {TARGET_MS:.0f} ms   ratio "
+            f"{base / TARGET_MS:.2f}   (first target {FIRST_TARGET_MS:.0f} ms: ratio "
+            f"{base / FIRST_TARGET_MS:.2f})"
+        )
+        print(f"[{name}] growth 4 -> 10 obstacles: ratio {results[5] / results[2]:.2f}")
 
 
 if __name__ == "__main__":
