@@ -143,7 +143,8 @@ stages:
     - pipeline/params.py
     - pipeline/schemas.py
     - pipeline/segmented.py
-    - pipeline/select
+    - pipeline/select/__init__.py
+    - pipeline/select/run.py
     - pipeline/tables.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
@@ -158,6 +159,63 @@ stages:
     - train
     outs:
     - selectors
+  curve:
+    cmd: hlp curve --ingest data/ingested --segmented data/segmented --models models --out data/curve --reports reports
+    deps:
+    - data/ingested/trials.parquet
+    - data/ingested/frames
+    - data/ingested/objects.parquet
+    - data/ingested/interactions.parquet
+    - data/segmented/reference
+    - data/segmented/corrected
+    - models
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/arm.py
+    - pipeline/core/examples.py
+    - pipeline/core/geometry.py
+    - pipeline/core/layout.py
+    - pipeline/core/layout_segmentation.py
+    - pipeline/core/metric.py
+    - pipeline/core/modes.py
+    - pipeline/core/planner.py
+    - pipeline/core/segmentation.py
+    - pipeline/core/selection.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/demos.py
+    - pipeline/errors.py
+    - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/planning.py
+    - pipeline/ingested.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/schemas.py
+    - pipeline/segmented.py
+    - pipeline/select
+    - pipeline/tables.py
+    - pipeline/train/__init__.py
+    - pipeline/train/adapter.py
+    - pipeline/train/fold.py
+    - pipeline/train/learners.py
+    - pipeline/train/sampling.py
+    - pipeline/train/selector.py
+    - pipeline/train/splits.py
+    - pipeline/train/store.py
+    params:
+    - curve
+    - select
+    - train
+    outs:
+    - data/curve
+    - reports/learning_curve.csv:
+        cache: false
+    - reports/learning_curve.json:
+        cache: false
+    - reports/learning_curve.png:
+        cache: false
   evaluate:
     cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --selectors selectors --out data/evaluated --reports reports --rrd logs/evaluate.rrd
     deps:
@@ -287,3 +345,13 @@ stages:
     metrics:
     - reports/robot_metrics.json:
         cache: false
+plots:
+- learning_curve:
+    template: scatter
+    x: size
+    y:
+      reports/learning_curve.csv:
+      - least_collision
+      - learned
+    x_label: training participants
+    y_label: s_HLP on unseen participants

@@ -64,6 +64,15 @@ select:
   seed: 1
   workers: 2
 
+curve:
+  # The learning curve: s_HLP on unseen participants against the number of training
+  # participants, both selections (docs/decisions.md, "Select").
+  mode: corrected
+  sizes: [3, 6, 9, 12, 15, 19]
+  draws: 2
+  seed: 1
+  workers: 2
+
 deploy:
   # generalisation_1 (Table II) and generalisation_2_{5,7,9} (Table III)
   conditions:

@@ -125,6 +125,7 @@ def _writable(path: Path, shown, option: str = "--out") -> None:
 def claim(out: str | Path, stage: str, inputs: Iterable[str | Path] = ()) -> Iterator[Path]:
     """Check `out` (check_out), lock it for this run, sweep leftovers of killed runs."""
     path = check_out(out, stage, inputs)
+    path.parent.mkdir(parents=True, exist_ok=True)  # checked: a fresh clone has no data/
     lock_path = path.with_name(f".{path.name}.lock")
     with open(lock_path, "a") as handle:
         try:

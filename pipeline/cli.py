@@ -16,6 +16,7 @@ import time
 
 from pipeline.errors import HlpError
 from pipeline.params import (
+    CurveParams,
     DataParams,
     DeployParams,
     IngestParams,
@@ -110,6 +111,33 @@ def _select(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     print(f"select: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _curve(args: argparse.Namespace) -> int:
+    from pipeline.select.curve import run
+
+    params = read(CurveParams, args.params, _workers(args))
+    train, select = read(TrainParams, args.params), read(SelectParams, args.params)
+    t0 = time.perf_counter()
+    report = run(
+        params,
+        train,
+        select,
+        args.ingest,
+        args.segmented,
+        args.models,
+        args.out,
+        args.reports,
+        args.quiet,
+    )
+    for p in report["points"]:
+        print(
+            f"curve [{report['mode']} {p['selection']}]: {p['size']} training participants, "
+            f"s_HLP {p['mean']:.3f} over {p['count']} draws",
+            file=sys.stderr,
+        )
+    print(f"curve: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -271,6 +299,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="override select.workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_select)
+
+    p = sub.add_parser("curve", help="s_HLP on unseen participants against training size")
+    p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
+    p.add_argument("--segmented", default="data/segmented", help="segment output folder")
+    p.add_argument("--models", default="models", help="train output folder (its splits)")
+    p.add_argument("--out", default="data/curve", help="points folder (replaced atomically)")
+    p.add_argument("--reports", default="reports", help="where learning_curve.* go")
+    p.add_argument(
+        "--params", default="params.yaml", help="params file (sections curve, select, train)"
+    )
+    p.add_argument("--workers", type=int, default=None, help="override curve.workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_curve)
 
     p = sub.add_parser("evaluate", help="plan held-out participants' demos, Table I")
     p.add_argument("--ingest", default="data/ingested", help="ingest output folder")

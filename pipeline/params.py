@@ -172,6 +172,35 @@ class SelectParams(_Section):
     workers: Workers = 2
 
 
+class CurveParams(_Section):
+    """Section `curve` of params.yaml: the learning curve (s_HLP on unseen participants
+    against the number of training participants).
+
+    Attributes:
+        mode: the two-row mode whose learners (and selector) are trained.
+        sizes: training participants per point; sizes above a fold's training participants
+            are skipped.
+        draws: random training sets per size; draw d tests on fold d's test participants
+            (d modulo the folds) and draws its training set from that fold's training ones.
+        seed: seeds the draws.
+        workers: worker processes ((size, draw) jobs in parallel).
+    """
+
+    section: ClassVar[str] = "curve"
+    mode: PaperMode = "corrected"
+    sizes: Annotated[tuple[Annotated[StrictInt, Field(ge=3)], ...], Field(min_length=1)] = (
+        3,
+        6,
+        9,
+        12,
+        15,
+        19,
+    )
+    draws: Count = 2
+    seed: NonNegative = 1
+    workers: Workers = 2
+
+
 class DeployParams(_Section):
     """Section `deploy` of params.yaml.
 

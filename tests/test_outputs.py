@@ -67,6 +67,13 @@ def test_a_previous_output_of_the_same_stage_is_replaced(small_tree, tmp_path, c
     _refused(capsys, _ingest(small_tree, out), "is an output of `hlp train`")
 
 
+def test_an_out_in_a_folder_that_does_not_exist_yet_is_made(small_tree, tmp_path):
+    """A fresh clone has no data/: `--out data/ingested` must work (it did not)."""
+    out = tmp_path / "data" / "ingested"
+    assert main(_ingest(small_tree, out)) == 0
+    assert (out / MANIFEST).exists() and not list(out.parent.glob(".*.lock"))
+
+
 def test_a_second_run_on_the_same_out_stops_with_one_line(small_tree, tmp_path, capsys):
     out = tmp_path / "ingested"
     with open(tmp_path / ".ingested.lock", "a") as handle:

@@ -132,3 +132,35 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     assert (hlp["gap_correct"].to_numpy() == learned["gap_correct"].to_numpy()).all()
     md = (tmp_path / "reports" / "table1.md").read_text()
     assert "| corrected | learned |" in md
+
+
+def test_learning_curve_on_the_sample(sample_ingest, sample_segment, sample_models, tmp_path):
+    from pipeline.params import CurveParams
+    from pipeline.select.curve import run as curve
+
+    train = TrainParams(**{**SMALL_TRAIN, "mc_splits": 1})
+    report = curve(
+        CurveParams(sizes=(3, 5), draws=2),
+        train,
+        SelectParams(inner_groups=3),
+        sample_ingest,
+        sample_segment,
+        sample_models,
+        tmp_path / "curve",
+        tmp_path / "reports",
+        quiet=True,
+    )
+    assert report["skipped_sizes"] == [5]  # a fold has 4 training participants
+    points = pd.read_parquet(tmp_path / "curve" / "points.parquet")
+    assert sorted(points["selection"].unique()) == ["learned", "least collision"]
+    assert len(points) == 4 and points["s_hlp"].between(0, 1).all()
+    splits = pd.read_parquet(sample_models / "splits.parquet")
+    for _, p in points.iterrows():  # each draw trains on 3 of its fold's training participants
+        mine = splits[(splits["fold"] == p["fold"]) & (splits["role"] == "test")]
+        test = set(mine["participant"])
+        people = set(p["training_participants"].split(","))
+        assert len(people) == 3 and not people & test
+        assert p["trials"] > 0
+    csv = pd.read_csv(tmp_path / "reports" / "learning_curve.csv")
+    assert list(csv.columns) == ["size", "draw", "learned", "least_collision"]
+    assert (tmp_path / "reports" / "learning_curve.png").stat().st_size > 0

@@ -1,0 +1,162 @@
+"""The learning curve: s_HLP on unseen participants against the number of training
+participants, with the paper's least-collision selection and the learned one.
+
+Each point (size n, draw d) tests on fold f = d mod folds's test participants. It draws n of
+that fold's training participants (seeded by size and draw), trains the five learners on
+them with the train stage's recipe, trains a selector on nested inner groups of the same n
+(`select.run.group_candidates`), and plans the test participants' demos with both
+selections (`evaluate.planning.evaluate_fold`).
+
+Outputs: `<out>/points.parquet` (one row per point and selection), `<reports>/learning_curve.csv`
+(a DVC plot), `.json` and `.png`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline import parallel, schemas, tables
+from pipeline.atomic import atomic_dir, atomic_file, claims
+from pipeline.errors import SourceError
+from pipeline.evaluate.planning import evaluate_fold
+from pipeline.params import CurveParams, SelectParams, TrainParams
+from pipeline.select.run import group_candidates
+from pipeline.train import selector as S
+from pipeline.train.fold import train_fold
+from pipeline.train.splits import fold_participants
+
+SELECTIONS = {"hlp": "least collision", "hlp_learned": "learned"}
+
+
+def curve_point(
+    ingest_dir: str,
+    seg_dir: str,
+    mode: str,
+    size: int,
+    draw: int,
+    fold: int,
+    pool: list[str],
+    test: list[str],
+    seed: int,
+    train: TrainParams,
+    select: SelectParams,
+) -> list[dict]:
+    """One point: rows (size, draw, fold, selection, s_HLP over the test trials)."""
+    rng = np.random.default_rng([seed, size, draw])
+    people = sorted(str(p) for p in rng.choice(sorted(pool), size, replace=False))
+    point = 2000 + 100 * size + draw  # its own random stream (train.fold.fold_seed)
+    with tempfile.TemporaryDirectory(prefix="hlp-curve-") as tmp:
+        models, selectors = Path(tmp) / "models", Path(tmp) / "selectors"
+        train_fold(seg_dir, str(models), mode, point, people, train)
+        groups = S.inner_groups(people, min(select.inner_groups, size), select.seed, point)
+        rows = []
+        for g, held in enumerate(groups):
+            rest = sorted(p for other in groups if other is not held for p in other)
+            rows += group_candidates(
+                ingest_dir, seg_dir, mode, point, g, held, rest, train, select.inner_mc_splits
+            )
+        candidates = pd.DataFrame(rows)
+        S.save(candidates, selectors / mode / f"fold_{point}", mode, point, groups, select)
+        trials = pd.DataFrame(
+            evaluate_fold(ingest_dir, seg_dir, str(models), mode, point, test, str(selectors))
+        )
+    return [
+        {
+            "size": size,
+            "draw": draw,
+            "fold": fold,
+            "selection": SELECTIONS[method],
+            "s_hlp": float(part["s_hlp"].mean()),
+            "trials": len(part),
+            "training_participants": ",".join(people),
+        }
+        for method, part in trials.groupby("method")
+    ]
+
+
+@claims("curve", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))
+def run(
+    params: CurveParams,
+    train: TrainParams,
+    select: SelectParams,
+    ingest_dir,
+    seg_dir,
+    models_dir,
+    out_dir,
+    reports_dir,
+    quiet: bool = False,
+) -> dict:
+    """Every (size, draw) point in parallel; the points table, the curve's report and plot."""
+    models_dir = Path(models_dir)
+    if not (models_dir / "splits.parquet").exists():
+        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
+    splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
+    folds = int(max(splits.column("fold").to_pylist())) + 1
+    jobs, skipped = [], []
+    for size in params.sizes:
+        for draw in range(params.draws):
+            fold = draw % folds
+            pool = fold_participants(splits, fold, "train")
+            if size > len(pool):
+                skipped.append(size)
+                continue
+            test = fold_participants(splits, fold, "test")
+            where = (str(ingest_dir), str(seg_dir), params.mode)
+            jobs.append((*where, size, draw, fold, pool, test, params.seed, train, select))
+    if not jobs:
+        raise SourceError(f"no curve size fits the folds' training participants {params.sizes}")
+    rows = []
+    for _, point in parallel.run_tasks(
+        curve_point, jobs, workers=params.workers, desc="curve", unit="point", quiet=quiet
+    ):
+        rows += point
+    df = pd.DataFrame(rows).sort_values(["size", "draw", "selection"]).reset_index(drop=True)
+    summary = df.groupby(["selection", "size"])["s_hlp"].agg(["mean", "std", "count"]).reset_index()
+    report = {
+        "mode": params.mode,
+        "draws": params.draws,
+        "skipped_sizes": sorted(set(skipped)),
+        "points": [
+            {k: (None if pd.isna(v) else v) for k, v in r.items()}
+            for r in summary.to_dict("records")
+        ],
+    }
+    with atomic_dir(out_dir, "curve") as tmp:
+        df.to_parquet(tmp / "points.parquet", index=False)
+    reports_dir = Path(reports_dir)
+    reports_dir.mkdir(parents=True, exist_ok=True)
+    wide = df.pivot_table(index=["size", "draw"], columns="selection", values="s_hlp")
+    with atomic_file(reports_dir / "learning_curve.csv") as tmp:
+        wide.reset_index().rename(columns=lambda c: str(c).replace(" ", "_")).round(6).to_csv(
+            tmp, index=False
+        )
+    with atomic_file(reports_dir / "learning_curve.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    _plot(df, params.mode, reports_dir / "learning_curve.png")
+    return report
+
+
+def _plot(df: pd.DataFrame, mode: str, path: Path) -> None:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for selection, part in df.groupby("selection"):
+        ax.scatter(part["size"], part["s_hlp"], alpha=0.5)
+        mean = part.groupby("size")["s_hlp"].mean()
+        ax.plot(mean.index, mean.to_numpy(), marker="o", label=f"{selection} selection")
+    ax.set_xlabel("training participants")
+    ax.set_ylabel("s_HLP on the fold's unseen test participants")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"Learning curve ({mode} mode; dots: draws, line: mean)")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
