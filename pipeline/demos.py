@@ -133,23 +133,9 @@ def layout_of(layout_rows: list[dict], mirror: bool = False) -> lay.Layout:
 
 def _layout_input(frames: pa.Table, layout_rows: list[dict], log: list[dict], mirror: bool):
     scene = layout_of(layout_rows, mirror)
-    tracks, final = {}, {}
-    for name in (*scene.names, "Target"):
-        xz = _xz(frames, BODIES[name], mirror)
-        xz = xz[~np.isnan(xz).any(axis=1)]
-        if len(xz):
-            tracks[name] = xz
-            final[name] = xz[-1]
-    inp = LayoutInput(
-        hand=_xz(frames, "hand", mirror),
-        elbow=_xz(frames, "elbow", mirror),
-        shoulder=_xz(frames, "shoulder", mirror),
-        time=frames.column("time").to_numpy(),
-        scene=scene,
-        objects=tracks,
-        log=_events(log),
-    )
-    return inp, final
+    tracks = {n: xz for n, xz in _object_tracks(frames, scene.names, mirror).items() if len(xz)}
+    inp = LayoutInput(**_arm_tracks(frames, mirror), scene=scene, objects=tracks, log=_events(log))
+    return inp, {name: xz[-1] for name, xz in tracks.items()}
 
 
 def _events(log: list[dict]) -> tuple[Event, ...]:
@@ -211,20 +197,26 @@ def _trial_input(frames: pa.Table, layout: list[dict], log: list[dict], mirror: 
         )
     except ts.SceneError as exc:
         raise Rejected("bad_scene", str(exc)) from None
-    tracks, final = {}, {}
-    for name in (*scene.names, "Target"):
+    tracks = _object_tracks(frames, scene.names, mirror)
+    inp = TrialInput(**_arm_tracks(frames, mirror), scene=scene, objects=tracks, log=_events(log))
+    return inp, {name: xz[-1] for name, xz in tracks.items()}
+
+
+def _object_tracks(frames: pa.Table, names, mirror: bool) -> dict[str, np.ndarray]:
+    """Each obstacle's and the Target's planar track, samples without a pose dropped (an
+    object file may be one row short)."""
+    tracks = {}
+    for name in (*names, "Target"):
         xz = _xz(frames, BODIES[name], mirror)
-        xz = xz[~np.isnan(xz).any(axis=1)]  # an object file may be one row short
-        tracks[name] = xz
-        final[name] = xz[-1]
-    events = _events(log)
-    inp = TrialInput(
-        hand=_xz(frames, "hand", mirror),
-        elbow=_xz(frames, "elbow", mirror),
-        shoulder=_xz(frames, "shoulder", mirror),
-        time=frames.column("time").to_numpy(),
-        scene=scene,
-        objects=tracks,
-        log=events,
-    )
-    return inp, final
+        tracks[name] = xz[~np.isnan(xz).any(axis=1)]
+    return tracks
+
+
+def _arm_tracks(frames: pa.Table, mirror: bool) -> dict[str, np.ndarray]:
+    """The hand, elbow and shoulder planar tracks and the time base of a trial's frames."""
+    return {
+        "hand": _xz(frames, "hand", mirror),
+        "elbow": _xz(frames, "elbow", mirror),
+        "shoulder": _xz(frames, "shoulder", mirror),
+        "time": frames.column("time").to_numpy(),
+    }

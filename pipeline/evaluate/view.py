@@ -182,42 +182,37 @@ def _log_plan(rec: rr.RecordingStream, v: PlanView) -> None:
     _log_planned(rec, root, v)
 
 
-def _log_human(rec: rr.RecordingStream, root: str, v: PlanView) -> None:
+def _log_path(rec, line_path: str, points_path: str, line, points, labels, colour) -> None:
+    """A path as a line strip and its labelled keypoints (display frame), static."""
+    rec.log(line_path, rr.LineStrips2D([_flip(line)], colors=[colour]), static=True)
     rec.log(
-        f"{root}/human/path",
-        rr.LineStrips2D([_flip(v.hand_path)], colors=[rerun_io.COLORS["hand_path"]]),
+        points_path,
+        rr.Points2D(_flip(points), labels=labels, colors=[colour] * len(labels), radii=0.008),
         static=True,
     )
-    rec.log(
+
+
+def _log_human(rec: rr.RecordingStream, root: str, v: PlanView) -> None:
+    _log_path(
+        rec,
+        f"{root}/human/path",
         f"{root}/human/keypoints",
-        rr.Points2D(
-            _flip(v.human_keypoints),
-            labels=v.human_labels,
-            colors=[rerun_io.COLORS["hand_path"]] * len(v.human_labels),
-            radii=0.008,
-        ),
-        static=True,
+        v.hand_path,
+        v.human_keypoints,
+        v.human_labels,
+        rerun_io.COLORS["hand_path"],
     )
 
 
 def _log_planned(rec: rr.RecordingStream, root: str, v: PlanView) -> None:
-    start = v.hand_path[:1]
-    rec.log(
+    _log_path(
+        rec,
         f"{root}/plan/keypoints",
-        rr.LineStrips2D(
-            [_flip(np.vstack([start, v.plan_keypoints]))], colors=[rerun_io.COLORS["keypoint"]]
-        ),
-        static=True,
-    )
-    rec.log(
         f"{root}/plan/labels",
-        rr.Points2D(
-            _flip(v.plan_keypoints),
-            labels=v.plan_labels,
-            colors=[rerun_io.COLORS["keypoint"]] * len(v.plan_labels),
-            radii=0.008,
-        ),
-        static=True,
+        np.vstack([v.hand_path[:1], v.plan_keypoints]),
+        v.plan_keypoints,
+        v.plan_labels,
+        rerun_io.COLORS["keypoint"],
     )
     steps = np.arange(len(v.plan_arms))
     rec.send_columns(

@@ -56,8 +56,7 @@ def curve_point(
         train_fold(seg_dir, str(models), mode, point, people, train)
         groups = S.inner_groups(people, min(select.inner_groups, size), select.seed, point)
         rows = []
-        for g, held in enumerate(groups):
-            rest = sorted(p for other in groups if other is not held for p in other)
+        for g, held, rest in S.held_out(groups):
             rows += group_candidates(
                 ingest_dir, seg_dir, mode, point, g, held, rest, train, select.inner_mc_splits
             )

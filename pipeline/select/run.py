@@ -104,13 +104,13 @@ def run(
             k,
             g,
             held,
-            sorted(p for other in groups[k] if other is not held for p in other),
+            rest,
             train,
             params.inner_mc_splits,
         )
         for mode in params.modes
         for k in range(folds)
-        for g, held in enumerate(groups[k])
+        for g, held, rest in S.held_out(groups[k])
     ]
     rows: dict[tuple[str, int], list[dict]] = {}
     for job, result in parallel.run_tasks(

@@ -59,6 +59,12 @@ def inner_groups(participants: list[str], groups: int, seed: int, fold: int) -> 
     return [sorted(str(p) for p in g) for g in np.array_split(people, groups) if len(g)]
 
 
+def held_out(groups: list[list[str]]):
+    """(index, the group held out, the other groups' participants) for each inner group."""
+    for g, held in enumerate(groups):
+        yield g, held, sorted(p for other in groups if other is not held for p in other)
+
+
 def fit(rows: pd.DataFrame, alpha: float) -> Pipeline:
     m = model(alpha)
     m.fit(rows[list(FEATURES)].to_numpy(float), rows["s_hlp"].to_numpy(float))
