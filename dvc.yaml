@@ -98,6 +98,7 @@ stages:
     - pipeline/tables.py
     - pipeline/train/__init__.py
     - pipeline/train/fold.py
+    - pipeline/train/gp.py
     - pipeline/train/learners.py
     - pipeline/train/run.py
     - pipeline/train/sampling.py
@@ -149,6 +150,7 @@ stages:
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
     - pipeline/train/fold.py
+    - pipeline/train/gp.py
     - pipeline/train/learners.py
     - pipeline/train/sampling.py
     - pipeline/train/selector.py
@@ -199,6 +201,7 @@ stages:
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
     - pipeline/train/fold.py
+    - pipeline/train/gp.py
     - pipeline/train/learners.py
     - pipeline/train/sampling.py
     - pipeline/train/selector.py
@@ -233,6 +236,7 @@ stages:
     - pipeline/demos.py
     - pipeline/errors.py
     - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/calibration.py
     - pipeline/evaluate/generalisation.py
     - pipeline/evaluate/planning.py
     - pipeline/evaluate/run.py
@@ -247,6 +251,7 @@ stages:
     - pipeline/timings.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
+    - pipeline/train/gp.py
     - pipeline/train/learners.py
     - pipeline/train/sampling.py
     - pipeline/train/selector.py
@@ -275,6 +280,12 @@ stages:
         cache: false
     - reports/generalisation.png:
         cache: false
+    - reports/calibration_corrected.md:
+        cache: false
+    - reports/calibration_corrected.json:
+        cache: false
+    - reports/calibration_corrected.png:
+        cache: false
     metrics:
     - reports/table1_metrics.json:
         cache: false
@@ -301,6 +312,11 @@ stages:
         template: scatter
         x: object_rate
         y: s_hlp
+    - reports/calibration_corrected.csv:
+        cache: false
+        template: linear
+        x: k
+        y: s_hlp
   deploy:
     cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --cache data/deploy_cache
     deps:
@@ -325,6 +341,7 @@ stages:
     - pipeline/timings.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py
+    - pipeline/train/gp.py
     - pipeline/train/learners.py
     - pipeline/train/sampling.py
     - pipeline/train/store.py

@@ -42,8 +42,10 @@ train:
   train_participants: 19
   seed: 1
   mc_splits: 5
-  # Cc's RBF SVM on all ~68k rows takes ~55 s a fit; its training set is capped (null: all)
-  path_max_rows: 20000
+  # Cc trains on all its rows, but in the modes listed here, whose weighted training rows are
+  # capped: the general mode's ~83k-row fits take ~40 s each (docs/decisions.md, "Train")
+  path_max_rows:
+    general: 20000
   # The blocks whose demos the general mode's learners learn from (Table I's modes, reference
   # and corrected, learn from the structured block only, the paper's protocol).
   general_blocks:
@@ -51,7 +53,11 @@ train:
     - structured
     - unstructured
   gp_active_set: 1000
+  # Fits at once; every Monte-Carlo split of every learner, mode and fold is one task, on a
+  # local process pool or on Ray (a local one, or the cluster at ray_address).
   workers: 2
+  backend: process
+  ray_address: null
 
 select:
   # The learned path selector (docs/decisions.md, "Select"): per fold of these modes, trained

@@ -127,13 +127,17 @@ class TrainParams(_Section):
         train_participants: participants in each training set ('paper').
         seed: seeds the splits and every random draw of the training.
         mc_splits: Monte-Carlo validation splits per learner.
-        path_max_rows: cap on the weighted training rows of Cc (its RBF SVM on all ~68k
-            rows takes ~55 s a fit here); null trains on all of them.
+        path_max_rows: per mode, a cap on the weighted training rows of Cc; a mode not
+            listed trains it on all of them (docs/decisions.md, "Train").
         general_blocks: the blocks whose demos the `general` mode's learners learn from
             (Table I keeps the paper's protocol: reference and corrected learn from the
             structured block only).
         gp_active_set: rows on which Ra's hyper-parameters are fitted.
-        workers: worker processes (mode x fold jobs in parallel).
+        workers: fits at once (every Monte-Carlo split of every learner, mode and fold is
+            one task).
+        backend: 'process' (a local pool) or 'ray' (Ray tasks: a local Ray, or the cluster
+            at `ray_address`).
+        ray_address: an existing Ray cluster for the 'ray' backend (null: a local one).
     """
 
     section: ClassVar[str] = "train"
@@ -142,10 +146,12 @@ class TrainParams(_Section):
     train_participants: Count = 19
     seed: NonNegative = 1
     mc_splits: Count = 5
-    path_max_rows: Annotated[StrictInt, Field(ge=100)] | None = 20000
+    path_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]] = {}
     general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)] = BLOCK_NAMES
     gp_active_set: Count = 1000
     workers: Workers = 2
+    backend: Literal["process", "ray"] = "process"
+    ray_address: StrictStr | None = None
 
 
 class SelectParams(_Section):

@@ -133,7 +133,12 @@ def full_segment(full_ingest, tmp_path_factory) -> Path:
 
 
 SMALL_TRAIN = dict(
-    train_participants=4, folds=2, mc_splits=2, path_max_rows=3000, gp_active_set=200, workers=2
+    train_participants=4,
+    folds=2,
+    mc_splits=2,
+    path_max_rows={"reference": 3000, "corrected": 3000, "general": 3000},
+    gp_active_set=200,
+    workers=2,
 )
 
 

@@ -177,3 +177,26 @@ def test_two_trainings_give_byte_identical_model_files(sample_segment, sample_mo
     assert first == second
     differ = [str(p) for p in first if (sample_models / p).read_bytes() != (again / p).read_bytes()]
     assert not differ, differ
+
+
+def test_merged_duplicates_train_the_same_svm():
+    """Repeated (features, label) rows merged into one weighted row: the same decision
+    function as the rows kept apart, on far fewer rows."""
+    rng = np.random.default_rng(5)
+    base = rng.integers(0, 4, size=(40, 2)).astype(float)  # a few distinct points, repeated
+    x = base[rng.integers(0, 40, 300)]
+    y = (x[:, 0] + rng.normal(0, 1.0, 300) > 1.5).astype(int)  # some points carry both labels
+    w = rng.integers(0, 3, 300).astype(float)
+    mx, my, mw = L.merge_duplicates(x, y, w)
+    kept = np.unique(np.column_stack([x[w > 0], y[w > 0]]), axis=0)
+    assert len(mx) == len(kept) < (w > 0).sum() and mw.sum() == w.sum()
+    assert len(np.unique(mx, axis=0)) < len(mx)  # a point with both labels stays twice
+    np.testing.assert_array_equal(np.column_stack([mx, my]), kept)
+    merged = L.fit_weighted(L.binary_svm(), x, y, w)
+    apart = L.binary_svm().fit(
+        x[w > 0], y[w > 0], scaler__sample_weight=w[w > 0], svc__sample_weight=w[w > 0]
+    )
+    grid = rng.uniform(-1, 4, size=(200, 2))
+    np.testing.assert_allclose(
+        merged.decision_function(grid), apart.decision_function(grid), atol=2e-3
+    )

@@ -30,7 +30,7 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
-from pipeline.evaluate import generalisation
+from pipeline.evaluate import calibration, generalisation
 from pipeline.evaluate.generalisation import evaluate_general_fold
 from pipeline.evaluate.planning import evaluate_fold
 from pipeline.train.splits import fold_participants
@@ -246,7 +246,8 @@ def run(
     )
     df = table.to_pandas()
     trials = ingested.trials(ingest_dir).to_pandas()
-    report = {}
+    report: dict = {}
+    calibrated: dict = {}
     two_row = df[df["mode"].isin(table_modes)]
     paper_rule = two_row[two_row["method"] == "hlp"]
     if table_modes:
@@ -261,6 +262,7 @@ def run(
             learned = two_row[(two_row["mode"] == mode) & (two_row["method"] == "hlp_learned")]
             if len(learned):
                 report["modes"][mode] |= learned_report(learned, paper_rule, trials, mode, folds)
+                calibrated[mode] = _calibration(dirs, selectors, mode, test, workers, quiet)
     if general:
         demos = tables.read(Path(seg_dir) / "general" / "demos.parquet", schemas.LAYOUT_DEMOS)
         report["generalisation"] = generalisation.report(
@@ -273,7 +275,36 @@ def run(
         write_reports(report, paper_rule, table_modes, reports_dir)
     if general:
         generalisation.write(report["generalisation"], df[df["mode"] == "general"], reports_dir)
+    for mode, (rep, rows) in calibrated.items():  # the modes with selectors (`select.modes`)
+        _write_calibration(rep, rows, reports_dir, mode)
     return report
+
+
+def _calibration(dirs, selectors: str, mode: str, test, workers: int, quiet: bool):
+    """(report, rows) of the calibration to a new person (`calibration.py`)."""
+    jobs = [(*dirs, selectors, mode, k, people) for k, people in enumerate(test)]
+    cands = []
+    for _, fold_rows in parallel.run_tasks(
+        calibration.candidates, jobs, workers=workers, desc="calibrate", unit="fold", quiet=quiet
+    ):
+        cands += fold_rows
+    cands = pd.DataFrame(cands)
+    rows = calibration.curve(cands)
+    return calibration.report(cands, rows, mode), rows
+
+
+def _write_calibration(rep: dict, rows: pd.DataFrame, reports_dir: Path, mode: str) -> None:
+    """reports/calibration_<mode>.json/.md, the curve's plot data (.csv) and plot (.png)."""
+    reports_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_file(reports_dir / f"calibration_{mode}.json") as tmp:
+        tmp.write_text(json.dumps(rep, indent=2, allow_nan=False) + "\n")
+    with atomic_file(reports_dir / f"calibration_{mode}.md") as tmp:
+        tmp.write_text(calibration.markdown(rep))
+    with atomic_file(reports_dir / f"calibration_{mode}.csv") as tmp:
+        curve = rows.groupby("k")["s_hlp"].mean() if len(rows) else pd.Series(name="s_hlp")
+        curve.round(6).rename_axis("k").reset_index().to_csv(tmp, index=False)
+    with atomic_file(reports_dir / f"calibration_{mode}.png") as tmp:
+        calibration.plot(rows, tmp)
 
 
 def learned_report(

@@ -1,8 +1,16 @@
-"""One mode and fold of the train stage: the five learners on the given participants' examples,
-saved with their cards (the recipe the train and select stages share)."""
+"""One mode and fold of the train stage: the five learners on the given participants'
+examples, saved with their cards (the recipe the train, select and curve stages share).
+
+A fold is planned (`fold_fits`: its examples read and every random split drawn, in the
+recipe's order, so the result does not depend on how the fits are run), its fits run as
+independent tasks (`run_fit`, one Monte-Carlo split of one learner each), and it is
+finished (`save_fold`: the kept split of every learner saved with its card). `train_fold`
+does the three in this process.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -23,24 +31,35 @@ TABLES = {
 }
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class Fit:
+    """One task: split `index` of model `name` (a MODELS entry) of one mode and fold."""
+
+    mode: str
+    fold: int
+    name: str
+    index: int
+    x: np.ndarray
+    y: np.ndarray
+    split: L.Split
+    active_set: int
+
+
 def fold_seed(seed: int, mode: str, fold: int) -> np.random.Generator:
     """An independent, reproducible stream per (mode, fold)."""
     return np.random.default_rng(np.random.SeedSequence([seed, list(MODES).index(mode), fold]))
 
 
-def train_fold(
-    seg_dir: str, out_dir: str, mode: str, fold: int, participants: list[str], params: TrainParams
-) -> dict:
-    """Train every learner of one mode and fold; save models and cards; return scores."""
+def fold_fits(seg_dir, mode: str, fold: int, participants, params: TrainParams) -> list[Fit]:
+    """Every fit of one fold, its examples read and its splits drawn."""
     rng = fold_seed(params.seed, mode, fold)
     leaky = not quirks(mode).clean_validation
-    out = Path(out_dir) / mode / f"fold_{fold}"
-    summary = {}
     keep = (
         _demos_of_blocks(seg_dir, mode, participants, params)
         if quirks(mode).general_layout
         else None
     )
+    fits = []
     for learner, table in TABLES.items():
         path = Path(seg_dir) / mode / f"{table}.parquet"
         schema = schemas.segment_tables(mode)[table]
@@ -48,51 +67,69 @@ def train_fold(
         if keep is not None:
             df = df.merge(keep, on=["participant", "trial"])
         x = L.design(learner, df)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # GP hyper-parameters at their bounds, logged below
-            if learner == "arm":
-                fits = {
-                    f"arm_{a}": L.train_arm(
-                        x, df[f"next_{a}"].to_numpy(), rng, params.mc_splits, params.gp_active_set
-                    )
-                    for a in ("sh", "el")
-                }
-            elif learner == "direction":
-                fits = {
-                    learner: L.train_direction(
-                        x, df["label"].to_numpy(), rng, leaky, params.mc_splits
-                    )
-                }
-            else:
-                cap = params.path_max_rows if learner == "path" else None
-                fits = {
-                    learner: L.train_binary(
-                        x, df["label"].to_numpy(), rng, leaky, params.mc_splits, cap
-                    )
-                }
-        for name, fit in fits.items():
-            card = {
-                "learner": name,
-                "mode": mode,
-                "fold": fold,
-                "features": list(L.FEATURES[learner]),
-                "classes": fit.classes,
-                "training_participants": participants,
-                "rows": fit.n_rows,
-                "validation": fit.scores,
-                "chosen_split": fit.chosen,
-                "recipe": "leaky (balance, then split; Q26)"
-                if leaky
-                else "clean (split, then balance the training part)",
-                "seed": params.seed,
-            }
-            store.save(fit.model, out / f"{name}.skops", card)
-            summary[name] = {
-                "rows": fit.n_rows,
-                "chosen_split": fit.chosen,
-                "validation": fit.scores[fit.chosen],
-            }
+        if learner == "arm":
+            targets = {f"arm_{a}": df[f"next_{a}"].to_numpy(dtype=float) for a in ("sh", "el")}
+        else:
+            targets = {learner: df["label"].to_numpy()}
+        kind = {"arm": "arm", "direction": "direction"}.get(learner, "binary")
+        cap = params.path_max_rows.get(mode) if learner == "path" else None
+        for name, y in targets.items():
+            splits = L.draw_splits(kind, y, rng, leaky, params.mc_splits, cap)
+            fits += [
+                Fit(mode, fold, name, i, x, y, s, params.gp_active_set)
+                for i, s in enumerate(splits)
+            ]
+    return fits
+
+
+def run_fit(fit: Fit):
+    """One split's model and validation scores."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # L-BFGS at a bound: the kernel is on the card
+        return L.fit_split(fit.x, fit.y, fit.split, fit.active_set)
+
+
+def save_fold(out_dir, mode: str, fold: int, participants, params, done: dict) -> dict:
+    """Keep the chosen split of every model; save it with its card; return the summary.
+
+    `done` maps each Fit to run_fit's (model, scores).
+    """
+    leaky = not quirks(mode).clean_validation
+    out = Path(out_dir) / mode / f"fold_{fold}"
+    summary = {}
+    for name in L.MODELS:
+        fits = sorted((f for f in done if f.name == name), key=lambda f: f.index)
+        scores = [done[f][1] for f in fits]
+        chosen = L.choose(fits[0].split.kind, scores)
+        learner = "arm" if name.startswith("arm_") else name
+        y = fits[0].y
+        classes = {"arm": [], "direction": sorted(set(y.tolist()))}.get(learner, [0, 1])
+        card = {
+            "learner": name,
+            "mode": mode,
+            "fold": fold,
+            "features": list(L.FEATURES[learner]),
+            "classes": classes,
+            "training_participants": list(participants),
+            "rows": len(y),
+            "validation": scores,
+            "chosen_split": chosen,
+            "recipe": "leaky (balance, then split; Q26)"
+            if leaky
+            else "clean (split, then balance the training part)",
+            "seed": params.seed,
+        }
+        store.save(done[fits[chosen]][0], out / f"{name}.skops", card)
+        summary[name] = {"rows": len(y), "chosen_split": chosen, "validation": scores[chosen]}
     return summary
+
+
+def train_fold(
+    seg_dir: str, out_dir: str, mode: str, fold: int, participants: list[str], params: TrainParams
+) -> dict:
+    """Train every learner of one mode and fold in this process; save; return scores."""
+    done = {fit: run_fit(fit) for fit in fold_fits(seg_dir, mode, fold, participants, params)}
+    return save_fold(out_dir, mode, fold, participants, params, done)
 
 
 def _demos_of_blocks(seg_dir, mode: str, participants, params: TrainParams):

@@ -14,10 +14,6 @@ import dataclasses
 
 import numpy as np
 import pandas as pd
-from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, WhiteKernel
-from sklearn.gaussian_process.kernels import ConstantKernel as Constant
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
@@ -25,6 +21,7 @@ from sklearn.svm import SVC
 from pipeline.core import taskspace as ts
 from pipeline.core.geometry import BLOCKS
 from pipeline.train import sampling
+from pipeline.train.gp import SubsetGPR
 
 DIRECTIONS = BLOCKS  # the categories of every direction feature, one-hot in this order
 FREE_COLUMNS = tuple(f"free_{b}" for b in BLOCKS)
@@ -81,14 +78,35 @@ def binary_svm() -> Pipeline:
     )
 
 
-def fit_weighted(model: Pipeline | SVC, x: np.ndarray, y: np.ndarray, w: np.ndarray):
-    """Fit on the rows with positive weight, each weighing its count of copies."""
+def merge_duplicates(x: np.ndarray, y: np.ndarray, w: np.ndarray):
+    """Rows with positive weight, identical (features, label) rows merged into one that
+    weighs their sum: (x, y, w), rows in lexicographic order.
+
+    Exact for an SVM: identical rows have the same slack at the optimum, so k of them with
+    box C_i each are one row with box sum(C_i), and the weighted mean and variance of the
+    scaler are unchanged. About half of the segmented examples are such repeats (the path
+    learner's 4 features especially), and libsvm's time grows faster than its row count.
+    """
     keep = w > 0
+    x, y, w = x[keep], y[keep], w[keep]
+    _, y_code = np.unique(y, return_inverse=True)
+    rows, first, inverse = np.unique(
+        np.column_stack([x, y_code.reshape(-1).astype(float)]),
+        axis=0,
+        return_index=True,
+        return_inverse=True,
+    )
+    weight = np.bincount(inverse.reshape(-1), weights=w, minlength=len(rows))
+    return x[first], y[first], weight
+
+
+def fit_weighted(model: Pipeline | SVC, x: np.ndarray, y: np.ndarray, w: np.ndarray):
+    """Fit on the rows with positive weight, each weighing its count of copies (repeated
+    rows merged, `merge_duplicates`)."""
+    x, y, w = merge_duplicates(x, y, w)
     if isinstance(model, Pipeline):
-        return model.fit(
-            x[keep], y[keep], scaler__sample_weight=w[keep], svc__sample_weight=w[keep]
-        )
-    return model.fit(x[keep], y[keep], sample_weight=w[keep])
+        return model.fit(x, y, scaler__sample_weight=w, svc__sample_weight=w)
+    return model.fit(x, y, sample_weight=w)
 
 
 def _weighted_accuracy(pred, y, w) -> float:
@@ -111,139 +129,79 @@ def select_best(total, positive, negative) -> int:
     return max(common, key=lambda i: (total[i], -i))
 
 
-@dataclasses.dataclass
-class Trained:
-    """A chosen model and what its card records."""
+@dataclasses.dataclass(frozen=True)
+class Split:
+    """One Monte-Carlo validation split of one learner: the unit of the train stage's fan-out.
 
-    model: object
-    scores: list[dict]  # per Monte-Carlo split
-    chosen: int
-    n_rows: int
-    classes: list
-
-
-def _splits(y, rng, leaky: bool, stratified: bool, n_splits: int):
-    counts = sampling.oversample_counts(y, rng) if leaky else None
-    for _ in range(n_splits):
-        if leaky:
-            yield sampling.mc_split(y, counts, rng, stratified=stratified)
-        else:
-            yield sampling.clean_split(y, rng, stratified=stratified)
-
-
-def train_binary(x, y, rng, leaky: bool, n_splits: int = 5, max_rows: int | None = None):
-    """Cg, Co, Cc (§7.2): oversample, 5 MC splits, §7.2 selection."""
-    models, scores = [], []
-    for w_train, w_val in _splits(y, rng, leaky, True, n_splits):
-        w_train = sampling.subsample(w_train, y, max_rows, rng)
-        model = fit_weighted(binary_svm(), x, y, w_train)
-        val = w_val > 0
-        pred = model.predict(x[val])
-        yv, wv = y[val], w_val[val]
-        scores.append(
-            {
-                "total": _weighted_accuracy(pred, yv, wv),
-                "positive": _weighted_accuracy(pred[yv == 1], yv[yv == 1], wv[yv == 1]),
-                "negative": _weighted_accuracy(pred[yv == 0], yv[yv == 0], wv[yv == 0]),
-                "train_rows": int((w_train > 0).sum()),
-                "train_weight": float(w_train.sum()),
-            }
-        )
-        models.append(model)
-    best = select_best(*([s[k] for s in scores] for k in ("total", "positive", "negative")))
-    return Trained(models[best], scores, best, len(y), [0, 1])
-
-
-def train_direction(x, y, rng, leaky: bool, n_splits: int = 5):
-    """Cd (§7.3): every class oversampled to the largest, unstratified MC splits, linear
-    one-vs-one SVMs (box 1, no standardisation), best validation accuracy."""
-    models, scores = [], []
-    for w_train, w_val in _splits(y, rng, leaky, False, n_splits):
-        model = fit_weighted(
-            SVC(kernel="linear", C=1.0, decision_function_shape="ovo"), x, y, w_train
-        )
-        val = w_val > 0
-        scores.append(
-            {
-                "total": _weighted_accuracy(model.predict(x[val]), y[val], w_val[val]),
-                "train_rows": int((w_train > 0).sum()),
-            }
-        )
-        models.append(model)
-    best = int(np.argmax([s["total"] for s in scores]))
-    return Trained(models[best], scores, best, len(y), sorted(set(y.tolist())))
-
-
-class SubsetGPR(RegressorMixin, BaseEstimator):
-    """GP regression with MATLAB fitrgp's defaults, approximately (§7.4, Q28).
-
-    Squared-exponential isotropic kernel, constant mean (the training mean), Gaussian noise;
-    initial sigma_f = sigma_n = std(y)/sqrt(2) and length scale = mean std of the inputs;
-    hyper-parameters by maximum marginal likelihood on a random active set of `active_set`
-    rows ('sd'), then predictions from all training rows with those hyper-parameters
-    ('exact' prediction).
+    `kind` is 'binary' (Cg, Co, Cc), 'direction' (Cd) or 'arm' (one angle of Ra). Binary and
+    direction splits weigh rows (copies after balancing); an arm split's weights are 1 for
+    its training rows and 0 for its validation rows, and `seed` seeds the GP's active set.
     """
 
-    def __init__(self, active_set: int = 1000, random_state: int | None = None):
-        self.active_set = active_set
-        self.random_state = random_state
-
-    def fit(self, x, y):
-        x, y = np.asarray(x, float), np.asarray(y, float)
-        rng = np.random.default_rng(self.random_state)
-        self.offset_ = float(y.mean())
-        sigma = max(float(y.std()) / np.sqrt(2), 1e-6)
-        length = max(float(x.std(axis=0).mean()), 1e-3)
-        kernel = Constant(sigma**2, (1e-6, 1e3)) * RBF(length, (1e-3, 1e3)) + WhiteKernel(
-            sigma**2, (1e-9, 1e1)
-        )
-        subset = rng.choice(len(y), min(self.active_set, len(y)), replace=False)
-        search = GaussianProcessRegressor(kernel, normalize_y=False, n_restarts_optimizer=0)
-        search.fit(x[subset], y[subset] - self.offset_)
-        gp = GaussianProcessRegressor(search.kernel_, optimizer=None, normalize_y=False)
-        gp.fit(x, y - self.offset_)
-        self.kernel_ = search.kernel_
-        # The posterior mean is constant * exp(-|x - X|^2 / (2 l^2)) @ alpha + offset (the
-        # white-noise term does not covary with new points); kept as arrays so that a
-        # prediction is one matrix product.
-        self.x_train_ = gp.X_train_
-        self.alpha_ = gp.alpha_.ravel()
-        self.constant_ = float(search.kernel_.k1.k1.constant_value)
-        self.length_ = float(search.kernel_.k1.k2.length_scale)
-        return self
-
-    def __getstate__(self):  # the cached |X|^2 is not saved
-        return {k: v for k, v in self.__dict__.items() if k != "_sq"}
-
-    def predict(self, x):
-        x = np.atleast_2d(np.asarray(x, float))
-        if getattr(self, "_sq", None) is None:  # |X|^2 of the training rows, once per model
-            self._sq = np.einsum("ij,ij->i", self.x_train_, self.x_train_)
-        finite = np.isfinite(x).all(axis=1)
-        xf = x[finite]
-        d2 = np.empty((len(x), len(self._sq)))
-        # |x - X|^2 = |x|^2 + |X|^2 - 2 x.X: one matrix product; a row with an infinite or
-        # NaN feature (the reference's Q-quirks) is measured directly, as inf - inf would not be
-        d2[finite] = np.maximum(
-            np.einsum("ij,ij->i", xf, xf)[:, None] + self._sq[None, :] - 2 * xf @ self.x_train_.T,
-            0.0,
-        )
-        d2[~finite] = ((x[~finite, None, :] - self.x_train_[None, :, :]) ** 2).sum(axis=2)
-        k = np.exp(-0.5 * d2 / self.length_**2)
-        return self.constant_ * k @ self.alpha_ + self.offset_
+    kind: str
+    w_train: np.ndarray
+    w_val: np.ndarray
+    seed: int | None = None
 
 
-def train_arm(x, y, rng, n_splits: int = 5, active_set: int = 1000):
-    """Ra (§7.4), one angle: 5 random 80/20 splits, best validation RMSE (NaNs dropped)."""
-    models, scores = [], []
+def draw_splits(
+    kind: str, y, rng, leaky: bool, n_splits: int, max_rows: int | None = None
+) -> list[Split]:
+    """The random draws of one learner's splits, in the order the recipe makes them."""
+    if kind == "arm":  # §7.4: 5 random 80/20 splits
+        out = []
+        for _ in range(n_splits):
+            train = np.zeros(len(y))
+            train[rng.choice(len(y), int(np.round(0.8 * len(y))), replace=False)] = 1.0
+            out.append(Split(kind, train, 1.0 - train, int(rng.integers(2**31))))
+        return out
+    stratified = kind == "binary"
+    counts = sampling.oversample_counts(y, rng) if leaky else None
+    out = []
     for _ in range(n_splits):
-        train = np.zeros(len(y), bool)
-        train[rng.choice(len(y), int(np.round(0.8 * len(y))), replace=False)] = True
-        model = SubsetGPR(active_set, int(rng.integers(2**31))).fit(x[train], y[train])
-        pred = model.predict(x[~train])
+        if leaky:
+            w_train, w_val = sampling.mc_split(y, counts, rng, stratified=stratified)
+        else:
+            w_train, w_val = sampling.clean_split(y, rng, stratified=stratified)
+        if kind == "binary":
+            w_train = sampling.subsample(w_train, y, max_rows, rng)
+        out.append(Split(kind, w_train, w_val))
+    return out
+
+
+def fit_split(x: np.ndarray, y: np.ndarray, split: Split, active_set: int = 1000):
+    """Fit one split's model and score it on its validation rows: (model, scores)."""
+    val = split.w_val > 0
+    if split.kind == "arm":
+        train = split.w_train > 0
+        model = SubsetGPR(active_set, split.seed).fit(x[train], y[train])
+        pred = model.predict(x[val])
         ok = np.isfinite(pred)
-        rmse = float(np.sqrt(np.mean((pred[ok] - y[~train][ok]) ** 2)))
-        scores.append({"rmse": rmse, "kernel": str(model.kernel_)})
-        models.append(model)
-    best = int(np.argmin([s["rmse"] for s in scores]))
-    return Trained(models[best], scores, best, len(y), [])
+        rmse = float(np.sqrt(np.mean((pred[ok] - y[val][ok]) ** 2)))
+        return model, {"rmse": rmse, "kernel": str(model.kernel_)}
+    if split.kind == "direction":  # §7.3: linear one-vs-one SVMs, box 1, not standardised
+        model = fit_weighted(
+            SVC(kernel="linear", C=1.0, decision_function_shape="ovo"), x, y, split.w_train
+        )
+        total = _weighted_accuracy(model.predict(x[val]), y[val], split.w_val[val])
+        return model, {"total": total, "train_rows": int((split.w_train > 0).sum())}
+    model = fit_weighted(binary_svm(), x, y, split.w_train)
+    pred = model.predict(x[val])
+    yv, wv = y[val], split.w_val[val]
+    return model, {
+        "total": _weighted_accuracy(pred, yv, wv),
+        "positive": _weighted_accuracy(pred[yv == 1], yv[yv == 1], wv[yv == 1]),
+        "negative": _weighted_accuracy(pred[yv == 0], yv[yv == 0], wv[yv == 0]),
+        "train_rows": int((split.w_train > 0).sum()),
+        "train_weight": float(split.w_train.sum()),
+    }
+
+
+def choose(kind: str, scores: list[dict]) -> int:
+    """The kept split: §7.2's selection (binary), best accuracy (direction), least
+    validation RMSE (arm)."""
+    if kind == "arm":
+        return int(np.argmin([s["rmse"] for s in scores]))
+    if kind == "direction":
+        return int(np.argmax([s["total"] for s in scores]))
+    return select_best(*([s[k] for s in scores] for k in ("total", "positive", "negative")))

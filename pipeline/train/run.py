@@ -1,4 +1,5 @@
-"""The train stage: splits, then the five learners per mode and fold.
+"""The train stage: splits, then the five learners per mode and fold, every Monte-Carlo split
+of every learner an independent task (on a local pool, or on Ray: `train.backend`).
 
 Outputs under `out`:
     splits.parquet                       participant -> train/test per fold (read by evaluate)
@@ -20,7 +21,7 @@ from pipeline import parallel, schemas, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
 from pipeline.params import TrainParams
-from pipeline.train.fold import TABLES, train_fold
+from pipeline.train.fold import TABLES, fold_fits, run_fit, save_fold
 from pipeline.train.splits import fold_participants, make_splits
 
 __all__ = ["TABLES", "run"]
@@ -49,19 +50,36 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
         params.train_participants,
         np.random.default_rng(params.seed),
     )
-    jobs = [(mode, k) for mode in modes for k in range(params.folds)]
     report: dict = {"protocol": params.protocol, "folds": params.folds, "modes": {}}
+    folds = {
+        (m, k): fold_participants(splits, k, "train") for m in modes for k in range(params.folds)
+    }
     with atomic_dir(out_dir, "train") as tmp:
         pq.write_table(splits, tmp / "splits.parquet")
-        args = [
-            (str(seg_dir), str(tmp), m, k, fold_participants(splits, k, "train"), params)
-            for m, k in jobs
-        ]
-        done = parallel.run_tasks(
-            train_fold, args, workers=params.workers, desc="train", unit="fold", quiet=quiet
-        )
-        results = {job[2:4]: summary for job, summary in done}
+        fits = [f for (m, k), who in folds.items() for f in fold_fits(seg_dir, m, k, who, params)]
+        fits.sort(key=lambda f: _COST[f.name], reverse=True)  # longest first: a short tail
+        waiting = {key: sum(f.mode == key[0] and f.fold == key[1] for f in fits) for key in folds}
+        done: dict = {key: {} for key in folds}
+        results = {}
+        for (fit,), result in parallel.run_tasks(
+            run_fit,
+            [(f,) for f in fits],
+            workers=params.workers,
+            backend=params.backend,
+            address=params.ray_address,
+            desc="train",
+            unit="fit",
+            quiet=quiet,
+        ):
+            key = (fit.mode, fit.fold)
+            done[key][fit] = result
+            if len(done[key]) == waiting[key]:  # the fold is complete: save it, free it
+                results[key] = save_fold(tmp, *key, folds[key], params, done.pop(key))
         for (mode, k), summary in sorted(results.items()):
             report["modes"].setdefault(mode, {})[f"fold_{k}"] = summary
         (tmp / "report.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
     return report
+
+
+# Relative time of one fit (measured on a corrected fold): the order tasks are started in.
+_COST = {"path": 13.0, "arm_sh": 1.1, "arm_el": 1.1, "object": 0.35, "gap": 0.1, "direction": 0.05}

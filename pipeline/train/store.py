@@ -16,8 +16,7 @@ from pipeline.errors import HlpError
 
 # Types a model file may hold beyond skops' defaults; anything else refuses to load.
 ALLOWED_TYPES = {
-    "pipeline.train.learners.SubsetGPR",
-    "sklearn.gaussian_process._gpr.GaussianProcessRegressor",
+    "pipeline.train.gp.SubsetGPR",
     "sklearn.gaussian_process.kernels.ConstantKernel",
     "sklearn.gaussian_process.kernels.Product",
     "sklearn.gaussian_process.kernels.RBF",
