@@ -110,6 +110,10 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     assert v["trials"] > 0 and 0 <= v["s_hlp_learned"] <= v["s_hlp_oracle"] <= 1
     rows = pd.read_parquet(out / "corrected" / "fold_0" / "candidates.parquet")
     assert set(rows["participant"]) == training
+    # The planner's numpy scoring is the saved pipeline's prediction.
+    selector = S.LearnedSelector(out / "corrected" / "fold_0", "corrected")
+    x = rows[list(S.FEATURES)].to_numpy(float)
+    np.testing.assert_allclose(selector.score(x), selector._model.predict(x), atol=1e-12)
     evaluated = tmp_path / "evaluated"
     result = evaluate(
         sample_ingest,
@@ -132,6 +136,10 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     assert (hlp["gap_correct"].to_numpy() == learned["gap_correct"].to_numpy()).all()
     md = (tmp_path / "reports" / "table1.md").read_text()
     assert "| corrected | learned |" in md
+    cal = json.loads((tmp_path / "reports" / "calibration_corrected.json").read_text())
+    # The sample's people have too few demos for k up to 40: all counted as left out.
+    assert cal["participants"] == cal["participants_left_out"] > 0
+    assert (tmp_path / "reports" / "calibration_corrected.png").stat().st_size > 0
 
 
 def test_learning_curve_on_the_sample(sample_ingest, sample_segment, sample_models, tmp_path):

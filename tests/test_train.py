@@ -164,14 +164,15 @@ def test_gp_prediction_is_sklearns_posterior_mean():
 
 
 def test_two_trainings_give_byte_identical_model_files(sample_segment, sample_models, tmp_path):
-    """Identical inputs, identical files: DVC sees no change, downstream hashes hold."""
+    """Identical inputs, identical files, however the fits are run (here on a local Ray
+    instead of the process pool): DVC sees no change, downstream hashes hold."""
     from conftest import SMALL_TRAIN
 
     from pipeline.params import MODES, TrainParams
     from pipeline.train.run import run
 
     again = tmp_path / "models"
-    run(TrainParams(**SMALL_TRAIN), sample_segment, again, MODES, quiet=True)
+    run(TrainParams(**{**SMALL_TRAIN, "backend": "ray"}), sample_segment, again, MODES, quiet=True)
     first = sorted(p.relative_to(sample_models) for p in sample_models.rglob("*") if p.is_file())
     second = sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
     assert first == second

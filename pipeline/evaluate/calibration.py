@@ -185,6 +185,7 @@ def plot(rows: pd.DataFrame, path: Path) -> None:
     ax.axhline(0.80, color="grey", ls=":", label="issue 12 target (Table I protocol)")
     ax.set_xscale("symlog", linthresh=1)
     ax.set_xticks(ks, [str(k) for k in ks])
+    ax.set_xlim(-0.3, ks.max() * 1.3)
     ax.set_xlabel("calibration demos of the test person (k)")
     ax.set_ylabel("s_HLP on the person's other demos")
     ax.set_title("Calibration to a new person (corrected mode, 5 folds)")

@@ -41,15 +41,31 @@ def model(alpha: float) -> Pipeline:
 
 
 class LearnedSelector:
-    """A fold's selector file, its card checked (learner, mode, features) before loading."""
+    """A fold's selector file, its card checked (learner, mode, features) before loading.
+
+    `score` evaluates the fitted pipeline with plain numpy (scikit-learn's input checks cost
+    about 1.5 ms a call, a third of the planner's budget); a test holds it to `predict`.
+    """
 
     def __init__(self, folder: str | Path, mode: str | None = None):
         path = Path(folder) / FILE
         store.check_card(path, "selector", FEATURES, mode)
         self._model = store.load(path)
+        first, poly, second, ridge = (step for _, step in self._model.steps)
+        self._first = (first.mean_, first.scale_)
+        # Each output of PolynomialFeatures(2) is z[a] * z[b]; index -1 is a column of ones.
+        factors = [np.repeat(np.arange(len(p)), p).tolist() for p in poly.powers_]
+        pairs = np.array([f + [-1] * (2 - len(f)) for f in factors])
+        self._a, self._b = pairs[:, 0], pairs[:, 1]
+        self._second = (second.mean_, second.scale_)
+        self._ridge = (np.ravel(ridge.coef_), float(np.ravel(ridge.intercept_)[0]))
 
     def score(self, features: np.ndarray) -> np.ndarray:
-        return self._model.predict(np.asarray(features, float))
+        z = (np.atleast_2d(np.asarray(features, float)) - self._first[0]) / self._first[1]
+        z = np.hstack([z, np.ones((len(z), 1))])
+        terms = z[:, self._a] * z[:, self._b]
+        terms = (terms - self._second[0]) / self._second[1]
+        return terms @ self._ridge[0] + self._ridge[1]
 
 
 def inner_groups(participants: list[str], groups: int, seed: int, fold: int) -> list[list[str]]:
