@@ -139,6 +139,8 @@ stages:
     - pipeline/dataset.py
     - pipeline/demos.py
     - pipeline/errors.py
+    - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/planning.py
     - pipeline/ingested.py
     - pipeline/parallel.py
     - pipeline/params.py

@@ -16,10 +16,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.core import calibration as C
-from pipeline.core import metric as M
-from pipeline.core.modes import quirks
-from pipeline.core.planner import plan
-from pipeline.segmented import human_of, segmented_demos, start_state
+from pipeline.evaluate.planning import planned_candidates
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.selector import LearnedSelector
 
@@ -37,32 +34,28 @@ def candidates(
     fold: int,
     participants: list[str],
 ) -> list[dict]:
-    """Every candidate path of every demo of `participants`, planned by the fold's models:
-    its learned-selector score, the obstacles it moves and its s_HLP against the person."""
-    q = quirks(mode)
+    """Every candidate path of every demo of `participants`, planned by the fold's models
+    (`planning.planned_candidates`): its learned-selector score, the obstacles it moves and
+    its s_HLP against the person."""
     models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
     selector = LearnedSelector(Path(selectors_dir) / mode / f"fold_{fold}", mode)
     rows = []
-    for p in participants:
-        for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
-            scene = demo.inp.scene
-            lengths, config, joints = start_state(demo.inp, row)
-            result = plan(scene, models, lengths, config, joints, q, selector=selector)
-            human = human_of(row, scene)
-            scores = selector.score(result.candidate_features)
-            for k, (e1, e2) in enumerate(result.candidates):
-                kinds = (e1.kind, e2.kind)
-                rows.append(
-                    {
-                        "fold": fold,
-                        "participant": p,
-                        "trial": demo.trial,
-                        "candidate": k,
-                        "score": float(scores[k]),
-                        "objects": sum(kind == "object" for kind in kinds),
-                        "s_hlp": M.score_elements(human, kinds, (e1.index, e2.index)).s_hlp,
-                    }
-                )
+    for p, trial, result, s_hlp in planned_candidates(
+        ingest_dir, seg_dir, mode, participants, models
+    ):
+        scores = selector.score(result.candidate_features)
+        for k, (e1, e2) in enumerate(result.candidates):
+            rows.append(
+                {
+                    "fold": fold,
+                    "participant": p,
+                    "trial": trial,
+                    "candidate": k,
+                    "score": float(scores[k]),
+                    "objects": sum(e.kind == "object" for e in (e1, e2)),
+                    "s_hlp": s_hlp[k],
+                }
+            )
     return rows
 
 

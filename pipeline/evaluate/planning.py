@@ -121,3 +121,21 @@ def _scored(result, human: M.Human, scene, human_cfg: np.ndarray, q) -> dict:
         "candidate_paths": result.candidate_paths,
         "collision": result.collision,
     }
+
+
+def planned_candidates(ingest_dir, seg_dir, mode: str, participants, models):
+    """(participant, trial, plan, each candidate's s_HLP against the person: the paper's
+    element definition) for every segmented demo of `participants`, planned by `models`
+    with the paper's rule (the candidates do not depend on the selection)."""
+    q = quirks(mode)
+    for p in participants:
+        for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
+            scene = demo.inp.scene
+            lengths, config, joints = start_state(demo.inp, row)
+            result = plan(scene, models, lengths, config, joints, q)
+            human = human_of(row, scene)
+            s_hlp = [
+                M.score_elements(human, (e1.kind, e2.kind), (e1.index, e2.index)).s_hlp
+                for e1, e2 in result.candidates
+            ]
+            yield p, demo.trial, result, s_hlp

@@ -29,11 +29,10 @@ from pipeline import timings as timings_file
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
-from pipeline.errors import SourceError
 from pipeline.evaluate import calibration, generalisation
 from pipeline.evaluate.generalisation import evaluate_general_fold
 from pipeline.evaluate.planning import evaluate_fold
-from pipeline.train.splits import fold_participants
+from pipeline.train.splits import fold_participants, read_splits
 
 PAPER = {  # Table I of the paper: mean, std over 5 folds
     "cg_accuracy": (0.95, 0.002),
@@ -204,11 +203,7 @@ def run(
     """Evaluate every (mode, fold); write the per-trial table, Table I and plots. With
     `selectors_dir` (the select stage's output), the modes it has selectors for are also
     planned with the learned selection."""
-    models_dir = Path(models_dir)
-    if not (models_dir / "splits.parquet").exists():
-        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
-    splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
-    folds = int(max(splits.column("fold").to_pylist())) + 1
+    splits, folds = read_splits(models_dir)
     table_modes = [m for m in modes if not quirks(m).general_layout]
     general = len(table_modes) < len(modes)
     test = [fold_participants(splits, k, "test") for k in range(folds)]

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline import parallel, schemas, tables
+from pipeline import parallel
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import evaluate_fold
@@ -29,7 +29,7 @@ from pipeline.params import CurveParams, SelectParams, TrainParams
 from pipeline.select.run import group_candidates
 from pipeline.train import selector as S
 from pipeline.train.fold import train_fold
-from pipeline.train.splits import fold_participants
+from pipeline.train.splits import fold_participants, read_splits
 
 SELECTIONS = {"hlp": "least collision", "hlp_learned": "learned"}
 
@@ -92,11 +92,7 @@ def run(
     quiet: bool = False,
 ) -> dict:
     """Every (size, draw) point in parallel; the points table, the curve's report and plot."""
-    models_dir = Path(models_dir)
-    if not (models_dir / "splits.parquet").exists():
-        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
-    splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
-    folds = int(max(splits.column("fold").to_pylist())) + 1
+    splits, folds = read_splits(models_dir)
     jobs, skipped = [], []
     for size in params.sizes:
         for draw in range(params.draws):

@@ -16,18 +16,15 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline import parallel, schemas, tables
+from pipeline import parallel
 from pipeline.atomic import atomic_dir, claims
-from pipeline.core import metric as M
-from pipeline.core.modes import quirks
-from pipeline.core.planner import plan
 from pipeline.errors import SourceError
+from pipeline.evaluate.planning import planned_candidates
 from pipeline.params import SelectParams, TrainParams
-from pipeline.segmented import human_of, segmented_demos, start_state
 from pipeline.train import selector as S
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.fold import train_fold
-from pipeline.train.splits import fold_participants
+from pipeline.train.splits import fold_participants, read_splits
 
 
 def group_candidates(
@@ -43,31 +40,24 @@ def group_candidates(
 ) -> list[dict]:
     """Rows of every candidate path HLP plans for `held`'s demos with learners trained on
     `rest` only."""
-    q = quirks(mode)
     inner = train.model_copy(update={"mc_splits": inner_mc_splits})
     inner_fold = 1000 + 10 * fold + group  # its own random stream (train.fold.fold_seed)
     rows = []
     with tempfile.TemporaryDirectory(prefix="hlp-select-") as tmp:
         train_fold(seg_dir, tmp, mode, inner_fold, rest, inner)
         models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode)
-        for p in held:
-            for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
-                scene = demo.inp.scene
-                lengths, config, joints = start_state(demo.inp, row)
-                result = plan(scene, models, lengths, config, joints, q)
-                human = human_of(row, scene)
-                for k, (e1, e2) in enumerate(result.candidates):
-                    score = M.score_elements(human, (e1.kind, e2.kind), (e1.index, e2.index))
-                    rows.append(
-                        {
-                            "participant": p,
-                            "trial": demo.trial,
-                            "group": group,
-                            "candidate": k,
-                            **dict(zip(S.FEATURES, result.candidate_features[k], strict=True)),
-                            "s_hlp": score.s_hlp,
-                        }
-                    )
+        for p, trial, result, s_hlp in planned_candidates(ingest_dir, seg_dir, mode, held, models):
+            for k, features in enumerate(result.candidate_features):
+                rows.append(
+                    {
+                        "participant": p,
+                        "trial": trial,
+                        "group": group,
+                        "candidate": k,
+                        **dict(zip(S.FEATURES, features, strict=True)),
+                        "s_hlp": s_hlp[k],
+                    }
+                )
     return rows
 
 
@@ -82,14 +72,10 @@ def run(
     quiet: bool = False,
 ) -> dict:
     """Generate every inner group's candidates (in parallel), fit and save each selector."""
-    models_dir = Path(models_dir)
-    if not (models_dir / "splits.parquet").exists():
-        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
+    splits, folds = read_splits(models_dir)
     for mode in params.modes:
         if not (Path(seg_dir) / mode / "demos.parquet").exists():
             raise SourceError(f"'{seg_dir}' has no {mode} demos; run `hlp segment` first")
-    splits = tables.read(models_dir / "splits.parquet", schemas.SPLITS)
-    folds = int(max(splits.column("fold").to_pylist())) + 1
     groups = {
         k: S.inner_groups(
             fold_participants(splits, k, "train"), params.inner_groups, params.seed, k

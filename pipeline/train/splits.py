@@ -7,10 +7,13 @@ the authors did. `groupkfold`: `n_folds` disjoint test groups covering every par
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pyarrow as pa
 
-from pipeline import schemas
+from pipeline import schemas, tables
+from pipeline.errors import SourceError
 
 PROTOCOLS = ("paper", "groupkfold")
 
@@ -49,3 +52,13 @@ def fold_participants(splits: pa.Table, fold: int, role: str) -> list[str]:
     """Participants of one role ('train' or 'test') in one fold."""
     rows = splits.to_pylist()
     return sorted(r["participant"] for r in rows if r["fold"] == fold and r["role"] == role)
+
+
+def read_splits(models_dir) -> tuple[pa.Table, int]:
+    """The train stage's `splits.parquet` under `models_dir`, validated, and its fold count;
+    SourceError when the train stage has not run there."""
+    path = Path(models_dir) / "splits.parquet"
+    if not path.exists():
+        raise SourceError(f"'{models_dir}' holds no splits.parquet; run `hlp train` first")
+    splits = tables.read(path, schemas.SPLITS)
+    return splits, int(max(splits.column("fold").to_pylist())) + 1
