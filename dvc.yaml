@@ -133,6 +133,7 @@ stages:
     - pipeline/core/metric.py
     - pipeline/core/modes.py
     - pipeline/core/planner.py
+    - pipeline/core/rows.py
     - pipeline/core/segmentation.py
     - pipeline/core/selection.py
     - pipeline/core/taskspace.py
@@ -185,6 +186,7 @@ stages:
     - pipeline/core/metric.py
     - pipeline/core/modes.py
     - pipeline/core/planner.py
+    - pipeline/core/rows.py
     - pipeline/core/segmentation.py
     - pipeline/core/selection.py
     - pipeline/core/taskspace.py
@@ -238,6 +240,7 @@ stages:
     - pipeline/demos.py
     - pipeline/errors.py
     - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/baselines.py
     - pipeline/evaluate/calibration.py
     - pipeline/evaluate/generalisation.py
     - pipeline/evaluate/planning.py
@@ -288,6 +291,12 @@ stages:
         cache: false
     - reports/calibration_corrected.png:
         cache: false
+    - reports/baselines.md:
+        cache: false
+    - reports/baselines.json:
+        cache: false
+    - reports/baselines.png:
+        cache: false
     metrics:
     - reports/table1_metrics.json:
         cache: false
@@ -319,6 +328,12 @@ stages:
         template: linear
         x: k
         y: s_hlp
+    - reports/baselines.csv:
+        cache: false
+        template: interval
+        x: s_hlp
+        y: method
+        title: s_HLP on unseen participants per method and block (whiskers 95% over folds; dashed, two people agree)
   deploy:
     cmd: hlp deploy --models models --out data/deployed --reports reports --rrd logs/deploy.rrd --cache data/deploy_cache
     deps:
@@ -329,8 +344,10 @@ stages:
     - pipeline/core/__init__.py
     - pipeline/core/arm.py
     - pipeline/core/geometry.py
+    - pipeline/core/layout.py
     - pipeline/core/modes.py
     - pipeline/core/planner.py
+    - pipeline/core/rows.py
     - pipeline/core/selection.py
     - pipeline/core/taskspace.py
     - pipeline/dataset.py

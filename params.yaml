@@ -64,9 +64,14 @@ select:
   # on candidate paths that learners trained without each inner group planned for that group.
   modes:
     - corrected
+    - general
   inner_groups: 3
   inner_mc_splits: 1
-  alpha: 10.0
+  # The ridge penalties chosen among, per fold on the inner groups, with the paths chosen
+  # among, the feature set and the model family (ridge or boosted trees) (docs/decisions.md).
+  alphas:
+    - 1.0
+    - 100.0
   seed: 1
   workers: 2
 

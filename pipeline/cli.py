@@ -105,7 +105,7 @@ def _select(args: argparse.Namespace) -> int:
     for mode, folds in report["modes"].items():
         for fold, v in folds.items():
             print(
-                f"select [{mode} {fold}]: inner-group s_HLP learned {v['s_hlp_learned']:.3f}, "
+                f"select [{mode} {fold}]: inner-group s_HLP learned {v['s_hlp_chosen']:.3f}, "
                 f"least collision {v['s_hlp_least_collision']:.3f}, "
                 f"oracle {v['s_hlp_oracle']:.3f} over {v['trials']} trials",
                 file=sys.stderr,
@@ -228,7 +228,9 @@ def _plan(args: argparse.Namespace) -> int:
 
     print(
         json.dumps(
-            plan_scene_file(args.scene, args.models or f"models/{args.mode}/fold_0", args.mode),
+            plan_scene_file(
+                args.scene, args.models or f"models/{args.mode}/fold_0", args.mode, args.selector
+            ),
             indent=2,
             allow_nan=False,
         )
@@ -354,6 +356,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--mode",
         default="reference",
         help="reference | corrected (the lab's two rows) | general (any layout)",
+    )
+    p.add_argument(
+        "--selector",
+        default=None,
+        help="a fold's selector folder (e.g. selectors/corrected/fold_0): the learned "
+        "selection instead of the paper's least-collision rule",
     )
     p.set_defaults(func=_plan)
 

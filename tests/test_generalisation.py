@@ -12,9 +12,11 @@ import pyarrow.parquet as pq
 import pytest
 
 from pipeline.cli import main
+from pipeline.core import arm
 from pipeline.core import layout as lay
 from pipeline.core.segmentation import ARM_PARTS, MOVE_TYPES
 from pipeline.evaluate import generalisation as gen
+from pipeline.evaluate import planning
 from pipeline.params import SegmentParams
 from pipeline.segment.run import run as segment
 
@@ -65,36 +67,66 @@ def test_moved_obstacles_come_from_the_interaction_log(parts_ingest, general_seg
 # ---- scoring against the person ----------------------------------------------------------------
 
 
+def _demo(scene, choices, moved, mirrored=False):
+    lengths, config, joints = arm.typical_start_state(scene.start)
+    return planning.TestDemo(
+        "sub_01", 1, "unstructured", mirrored, scene, lengths, config, joints,
+        tuple(choices), frozenset(moved), planning.scene_key(scene, mirrored),
+    )  # fmt: skip
+
+
+SCATTERED = lay.layout(
+    [[0.0, -0.1, 0.1, 0.05], [0.2, -0.1, 0.1, 0.05], [-0.1, 0.06, 0.1, 0.05]],
+    ["a", "b", "c"],
+    (0.0, 0.175),
+    (0.0, -0.25),
+)
+
+
 def test_score_known_answers():
     human = [("gap", 1), ("object", 4), ("object", 5)]
-    same = gen._score(human, human, {4, 5}, {4, 5})
-    assert same == {"s_hlp": 1.0, "i_d": 1.0, "i_e": 1.0, "exact": True, "jaccard": 1.0}
+    demo = _demo(SCATTERED, human, {4, 5})
+    same = planning.score(demo, human, {4, 5})
+    assert {k: same[k] for k in ("s_hlp", "i_d", "i_e", "exact", "jaccard")} == {
+        "s_hlp": 1.0, "i_d": 1.0, "i_e": 1.0, "exact": True, "jaccard": 1.0
+    }  # fmt: skip
     # row 1 the same decision through another gap, row 3 a gap instead of the obstacle
     other = [("gap", 2), ("object", 4), ("gap", 7)]
-    s = gen._score(human, other, {4, 5}, {4})
+    s = planning.score(demo, other, {4})
     assert s["s_hlp"] == pytest.approx((1 * (1 + 0) + 1 * (1 + 1) + 0) / 6)
     assert s["i_d"] == pytest.approx(2 / 3) and s["i_e"] == pytest.approx(1 / 3)
     assert s["exact"] is False and s["jaccard"] == pytest.approx(1 / 2)
-    assert gen._score([], [], set(), set())["s_hlp"] == 1.0
+    assert planning.score(_demo(SCATTERED, [], set()), [], set())["s_hlp"] == 1.0
 
 
 def test_random_plan_picks_a_valid_element_of_every_row():
-    scene = lay.layout(
-        [[0.0, -0.1, 0.1, 0.05], [0.2, -0.1, 0.1, 0.05], [-0.1, 0.06, 0.1, 0.05]],
-        ["a", "b", "c"],
-        (0.0, 0.175),
-        (0.0, -0.25),
-    )
+    demo = _demo(SCATTERED, [("gap", 0)] * SCATTERED.rows, set())
     rng = np.random.default_rng(0)
     seen = set()
     for _ in range(200):
-        plan = gen.random_plan(scene, rng)
-        assert len(plan) == scene.rows
+        plan = planning.random_plan(demo, rng)
+        assert len(plan) == SCATTERED.rows
         for r, (kind, i) in enumerate(plan):
-            gaps, obstacles = scene.row_elements(r)
+            gaps, obstacles = SCATTERED.row_elements(r)
             assert i in (gaps if kind == "gap" else obstacles)
             seen.add((r, kind, i))
-    assert len(seen) == sum(sum(map(len, scene.row_elements(r))) for r in range(scene.rows))
+    rows = range(SCATTERED.rows)
+    assert len(seen) == sum(sum(map(len, SCATTERED.row_elements(r))) for r in rows)
+
+
+def test_majority_of_others_is_read_in_the_mirrored_scene_the_other_way():
+    mirrored = lay.layout(
+        [[-x, z, w, d] for x, z, w, d in SCATTERED.obstacles_c], ["a", "b", "c"],
+        (0.0, 0.175), (0.0, -0.25),
+    )  # fmt: skip
+    assert planning.scene_key(mirrored, True) == planning.scene_key(SCATTERED, False)
+    gaps = SCATTERED.row_elements(0)[0]
+    others = [((("gap", int(gaps[0])),) + (("object", 2),) * (SCATTERED.rows - 1))] * 3
+    demo = _demo(mirrored, [("gap", 0)] * SCATTERED.rows, set(), mirrored=True)
+    vote = planning.majority_plan(demo, others)
+    mirrored_gaps = mirrored.row_elements(0)[0]
+    assert vote[0] == ("gap", int(mirrored_gaps[-1]))  # the leftmost is now the rightmost
+    assert all(v == ("object", 2) for v in vote[1:])
 
 
 def _rows(block, method, exact, s_hlp, fold=0, n=4, plan="gap 1 > Long"):
@@ -148,6 +180,9 @@ def test_report_targets_are_measured_not_assumed():
     assert t["exact_over_line_structured"]["met"]
     assert t["exact_over_line_unstructured"]["value"] == pytest.approx(0.0)
     assert not t["exact_over_line_unstructured"]["met"]
+    assert t["s_hlp_over_line_structured"]["value"] == pytest.approx(0.2)
+    assert t["s_hlp_over_line_structured"]["met"]
+    assert t["oracle_s_hlp_unstructured"]["met"]  # the oracle scored 1.0
     assert t["s_hlp_unstructured_minus_structured"]["value"] == pytest.approx(-0.1)
     assert not t["s_hlp_unstructured_minus_structured"]["met"]
     assert t["planned_share_structured"]["value"] == 1.0
@@ -157,8 +192,9 @@ def test_report_targets_are_measured_not_assumed():
     assert structured["methods"]["hlp"]["object_row_share"] == 1.0
     assert structured["methods"]["hlp"]["moved_mean"] == 2.0
     assert structured["methods"]["line"]["object_row_share"] == 0.5
-    assert "| structured | 0.00 | 1.00 | 0.50 | 0.50 | 0.00 | 2.00 | 1.00 | 0.200 |" in (
-        gen.markdown(report)
+    assert (
+        "| structured | 0.00 | 1.00 | – | 0.50 | 0.50 | 0.00 | 2.00 | – | 1.00 | 1.00 | 0.200 |"
+        in (gen.markdown(report))
     )
 
 

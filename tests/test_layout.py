@@ -1,4 +1,4 @@
-"""The generalised task-space model (core.layout) and its planner (core.layout_planner) on
+"""The generalised task-space model (core.layout) and the planner over its N rows on
 hand-built scenes with known answers, and their invariances."""
 
 from __future__ import annotations
@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 
 from pipeline.core import arm
 from pipeline.core import layout as lay
-from pipeline.core import layout_planner as lp
+from pipeline.core import rows as rw
 from pipeline.core.modes import quirks
+from pipeline.core.planner import plan
 
 GENERAL = quirks("general")
 BIG_TABLE = np.array([0.0, 0.0, 20.0, 20.0])  # no table edge near the scene
@@ -131,7 +132,8 @@ def test_rows_gaps_and_task_features_are_invariant_to_shift_and_turn(quarter_tur
     assert np.allclose(
         lay.object_features(moved)[:, keep], lay.object_features(base)[:, keep], atol=1e-9
     )
-    assert lay.moved_on_line(moved) == lay.moved_on_line(base)
+    line = [rw.line_choice(rw.AnyLayout(s), r) for s in (moved, base) for r in range(s.rows)]
+    assert line[: base.rows] == line[base.rows :]
 
 
 # ---- the straight-line rule --------------------------------------------------------------------
@@ -139,10 +141,10 @@ def test_rows_gaps_and_task_features_are_invariant_to_shift_and_turn(quarter_tur
 
 def test_line_rule_moves_what_the_line_runs_into_and_passes_through_gaps_elsewhere():
     scene = _scene([[0.0, -0.105, 0.10, 0.05], [0.2, 0.055, 0.10, 0.05]])
-    assert lay.line_choice(scene, 0) == ("object", 0)
-    kind, gap = lay.line_choice(scene, 1)
+    model = rw.AnyLayout(scene)
+    assert rw.line_choice(model, 0) == ("object", 0)
+    kind, gap = rw.line_choice(model, 1)
     assert kind == "gap" and scene.gap_u[gap, 0] <= 0 <= scene.gap_u[gap, 1]
-    assert lay.moved_on_line(scene) == {0}
 
 
 # ---- the planner over N rows --------------------------------------------------------------------
@@ -176,7 +178,7 @@ class RuleModels:
 
 def _plan(scene, models):
     lengths, config, joints = arm.typical_start_state(scene.start)
-    return lp.plan_layout(scene, models, lengths, config, joints, GENERAL)
+    return plan(scene, models, lengths, config, joints, GENERAL)
 
 
 @pytest.mark.parametrize("n_rows", [1, 2, 4, 6])
@@ -190,7 +192,7 @@ def test_plan_has_one_element_per_found_row_and_ends_at_the_target(n_rows):
         assert e.index in (gaps if e.kind == "gap" else obstacles)
     assert result.steps[-1].action == "target"
     assert result.ood_rows == ()
-    assert result.alternatives[0] == result.elements
+    assert result.elements in result.candidates
 
 
 def test_plan_of_a_scene_without_rows_goes_straight_to_the_target():
@@ -203,6 +205,6 @@ def test_far_from_data_rows_are_flagged_and_planned_by_the_line_rule():
     scene = _scene([[0.0, -0.105, 0.10, 0.05], [0.2, 0.055, 0.10, 0.05], [-0.1, 0.1, 0.05, 0.03]])
     result = _plan(scene, RuleModels(far=True))
     assert result.ood_rows == tuple(range(scene.rows))
-    expected = [lay.line_choice(scene, r) for r in range(scene.rows)]
+    expected = rw.line_plan(rw.AnyLayout(scene))
     assert [(e.kind, e.index) for e in result.elements] == expected
     assert set(result.moved) == {i for k, i in expected if k == "object"}

@@ -9,52 +9,94 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.core import selection
-from pipeline.core.planner import Element
+from pipeline.cli import main
+from pipeline.core import planner, selection
+from pipeline.core import rows as rw
+from pipeline.core import taskspace as ts
+from pipeline.core.modes import quirks
 from pipeline.params import SelectParams, TrainParams
 from pipeline.train import selector as S
 from tests.conftest import SMALL_TRAIN
+from tests.test_plan_bad_input import GOOD
 
 
-class _Fixed:
-    def __init__(self, scores):
-        self.scores = np.asarray(scores, float)
+class _Linear:
+    """Scores an element by one of its features."""
+
+    wide = True
+
+    def __init__(self, feature, sign=1.0):
+        self.k, self.sign = selection.FEATURES.index(feature), sign
 
     def score(self, features):
-        return self.scores
+        return self.sign * np.asarray(features)[:, self.k]
 
 
-def test_choose_least_collision_without_a_selector_and_the_best_score_with_one():
-    collisions = [0.3, 0.1, 0.2]
-    features = np.zeros((3, len(selection.FEATURES)))
-    assert selection.choose(features, collisions, None) == 1
-    assert selection.choose(features, collisions, _Fixed([0.2, 0.5, 0.9])) == 2
-    assert selection.choose(features, collisions, _Fixed([0.9, 0.1, 0.9])) == 2  # tie: collision
-    assert selection.choose(features[:1], [0.0], _Fixed([0.1])) == 0
+def test_choose_each_rows_best_element_or_the_best_paper_path():
+    f = [np.zeros((3, len(selection.FEATURES))), np.zeros((2, len(selection.FEATURES)))]
+    k = selection.FEATURES.index("score")
+    f[0][:, k] = [0.2, 0.9, 0.9]  # a tie: the first wins
+    f[1][:, k] = [0.5, 0.1]
+    chooser = _Linear("score")
+    assert selection.choose(f, chooser) == (1, 0)
+    # among given paths: the one whose rows score highest in sum
+    assert selection.choose(f, chooser, [(0, 0), (2, 1), (0, 1)]) == (2, 1)
 
 
-def test_candidate_features_known_answer():
-    gap = Element("gap", 1, np.array([0.1, -0.105, 0.08, 0.05]))
-    obj = Element("object", 0, np.array([-0.2, 0.055, 0.15, 0.05]))
-    f = selection.candidate_features(
-        [(gap, obj), (gap, gap)],
-        gap_scores=np.array([-1.0, 0.5, 0.2]),
-        obj_scores=np.array([0.7, -0.3]),
-        gap_row=np.array([0, 0, 1]),
-        obstacle_row=np.array([1, 0]),
-        path_scores=np.array([0.4, -0.2]),
-        collisions=[0.5, 0.2],
-        start_x=0.0,
+def _two_row_scene():
+    # row 1: obstacles at x = -0.2, 0.0 (on the start-target line), 0.2; row 2: none on it
+    obstacles = [[-0.2, -0.105, 0.1, 0.05], [0.0, -0.105, 0.1, 0.05], [0.2, -0.105, 0.1, 0.05]]
+    obstacles += [[-0.25, 0.055, 0.1, 0.05], [-0.1, 0.055, 0.1, 0.05], [0.2, 0.055, 0.1, 0.05]]
+    names = [f"o{k}" for k in range(6)]
+    return ts.planning_scene(obstacles, names, (0.0, 0.175), (0.0, -0.25))
+
+
+def test_row_features_known_answer():
+    scene = _two_row_scene()
+    model = rw.TwoRows(scene, quirks("corrected"))
+    gaps = model.gaps_c
+    learned = planner.Learned(
+        np.array([0, 1, 0, 0, 0, 0, 1, 0]), np.linspace(-1, 0.4, 8),
+        np.array([0, 1, 0, 0, 0, 0]), np.array([-0.5, 0.7, -0.2, -1.0, -0.8, -0.3]),
+        model.gap_features(), model.object_features(),
+    )  # fmt: skip
+    rows = [
+        [planner.Element("gap", 1, gaps[1]), planner.Element("object", 1, scene.obstacles_c[1])],
+        [planner.Element("gap", 6, gaps[6])],
+    ]
+    f = selection.row_features(model, learned, rows)
+    assert [x.shape for x in f] == [(2, len(selection.FEATURES)), (1, len(selection.FEATURES))]
+    obj = dict(zip(selection.FEATURES, f[0][1], strict=True))  # the obstacle on the line
+    assert obj["object"] == 1 and obj["score"] == 0.7 and obj["accepted"] == 1
+    assert obj["best_object"] == 0.7 and obj["margin"] == 0.0
+    assert obj["line"] == 1 and obj["line_blocked"] == 1 and obj["line_room"] == 0
+    assert obj["detour"] == 0 and obj["width"] == pytest.approx(0.1)
+    assert obj["first"] == 1 and obj["last"] == 0
+    assert obj["offset"] == pytest.approx(0.0) and obj["rank"] == 0
+    assert obj["free"] == model.object_features()[1, 5]
+    assert obj["d_start"] == model.object_features()[1, 0]
+    assert obj["row_gaps"] == 4 and obj["row_obstacles"] == 3
+    gap = dict(zip(selection.FEATURES, f[0][0], strict=True))  # gap 2: between o0 and o1
+    assert gap["object"] == 0 and gap["line"] == 0 and gap["margin"] < 0
+    assert gap["detour"] == pytest.approx(0.05 + 0.025)  # to the gap's far edge minus a hand
+    assert gap["d_start"] == model.gap_features()[1, 0] and gap["free"] == 0
+    second = dict(zip(selection.FEATURES, f[1][0], strict=True))
+    assert second["last"] == 1 and second["first"] == 0 and second["line"] == 1
+
+
+def test_a_learned_selection_plans_each_rows_best_element():
+    """A selector that prefers the straight-line rule's element plans the line rule."""
+    from tests.test_planner import RuleModels, _plan
+
+    scene = _two_row_scene()
+    p = _plan(scene, RuleModels(), selector=_Linear("line"))
+    assert [(e.kind, e.index) for e in p.elements] == rw.line_plan(
+        rw.TwoRows(scene, quirks("corrected"))
     )
-    row = dict(zip(selection.FEATURES, f[0], strict=True))
-    assert row["object_1"] == 0 and row["object_2"] == 1
-    assert row["score_1"] == 0.5 and row["score_2"] == 0.7
-    assert row["score_gap_1"] == 0.5 and row["score_object_1"] == -0.3
-    assert row["score_gap_2"] == 0.2 and row["score_object_2"] == 0.7
-    assert row["path_score"] == 0.4 and row["collision"] == 0.5
-    assert row["collision_over_min"] == pytest.approx(0.3) and row["candidates"] == 2
-    assert row["offset_1"] == pytest.approx(0.1) and row["offset_2"] == pytest.approx(0.2)
-    assert row["width_1"] == 0.08 and row["width_2"] == 0.15
+    assert [s.action for s in p.steps][-1] == "target"
+    assert p.options.rows[0] and len(p.options.rows[0]) == 7  # every element of the row
+    q = _plan(scene, RuleModels(), selector=_Linear("line", -1.0))
+    assert q.elements != p.elements
 
 
 def test_inner_groups_partition_the_training_participants():
@@ -67,31 +109,42 @@ def test_inner_groups_partition_the_training_participants():
 
 
 def test_validation_learns_a_known_preference_and_beats_the_rules():
-    """People always take the candidate whose first element is a gap; collision and Cc
-    scores are noise. The selector fitted on other groups must find that; the rules not."""
+    """People always go through the gap of a row; the Cg/Co scores and the collision are
+    noise. A selector fitted on other groups must find that; the paper's rule not."""
     rng = np.random.default_rng(0)
-    rows = []
+    elements, paths = [], []
     for t in range(300):
-        for k, first_object in enumerate(rng.permutation([0, 1])):
-            rows.append(
-                {
-                    "participant": f"sub_{t % 6:02d}",
-                    "trial": t,
-                    "group": t % 3,
-                    "candidate": k,
-                    **{name: rng.normal() for name in selection.FEATURES},
-                    "object_1": float(first_object),
-                    "s_hlp": 1.0 if first_object == 0 else 0.25,
-                }
-            )
-    v = S.validate(pd.DataFrame(rows), alpha=1.0)
-    assert v["s_hlp_oracle"] == 1.0
-    assert v["s_hlp_learned"] == 1.0
-    assert v["s_hlp_least_collision"] < 0.8 and v["s_hlp_first_candidate"] < 0.8
+        key = {"participant": f"sub_{t % 6:02d}", "trial": t}
+        for r in range(2):
+            for i, is_object in enumerate(rng.permutation([0, 1])):
+                elements.append(
+                    {
+                        **key,
+                        "group": t % 3,
+                        "row": r,
+                        "element": i,
+                        "paper": True,
+                        **{name: rng.normal() for name in selection.FEATURES},
+                        "object": float(is_object),
+                        "line": float(i == 0),
+                        "agreement": 0.0 if is_object else 1.0,
+                    }
+                )
+        for k, path in enumerate([(0, 0), (1, 1), (0, 1)]):
+            collision = rng.normal()
+            paths += [
+                {**key, "path": k, "row": r, "element": i, "collision": collision}
+                for r, i in enumerate(path)
+            ]
+    elements, paths = pd.DataFrame(elements), pd.DataFrame(paths)
+    option, scores = S.choose(elements, paths, SelectParams(alphas=(1.0,)))
+    rules = S.rules(elements, paths)
+    assert rules["oracle_every_path"] == 1.0 and scores[option.name] == 1.0
+    assert rules["least_collision"] < 0.9 and rules["line"] < 0.9
 
 
 def test_select_stage_on_the_sample_and_table1_with_both_selections(
-    sample_ingest, sample_segment, sample_models, tmp_path
+    sample_ingest, sample_segment, sample_models, tmp_path, capsys
 ):
     from pipeline.evaluate.run import run as evaluate
     from pipeline.select.run import run as select
@@ -107,13 +160,26 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     test = set(splits[(splits["fold"] == 0) & (splits["role"] == "test")]["participant"])
     assert training and not training & test  # no test participant in its data
     v = report["modes"]["corrected"]["fold_0"]
-    assert v["trials"] > 0 and 0 <= v["s_hlp_learned"] <= v["s_hlp_oracle"] <= 1
+    assert v["trials"] > 0 and 0 <= v["s_hlp_chosen"] <= v["s_hlp_oracle_every_path"] <= 1
+    assert card["choice"]["name"] in v["s_hlp_by_option"]
     rows = pd.read_parquet(out / "corrected" / "fold_0" / "candidates.parquet")
     assert set(rows["participant"]) == training
-    # The planner's numpy scoring is the saved pipeline's prediction.
-    selector = S.LearnedSelector(out / "corrected" / "fold_0", "corrected")
+    # each inner group's rows were planned by learners that never saw it
+    for g, held in enumerate(card["inner_groups"]):
+        assert set(rows.loc[rows["group"] == g, "participant"]) == set(held)
+    paper = pd.read_parquet(out / "corrected" / "fold_0" / S.PAPER_PATHS)
+    assert set(paper["participant"]) == training
+    # The planner's numpy scoring of both model kinds is the saved model's prediction.
     x = rows[list(S.FEATURES)].to_numpy(float)
-    np.testing.assert_allclose(selector.score(x), selector._model.predict(x), atol=1e-12)
+    for option in (S.Option("all", "ridge", 10.0), S.Option("learners", "boosted")):
+        model = S.fit(rows, option)
+        folder = tmp_path / "one" / option.family
+        S.store.save(model, folder / S.FILE, {**card, "choice": {**card["choice"],
+                     "features": option.features, "family": option.family,
+                     "alpha": option.alpha, "candidates": option.candidates}})  # fmt: skip
+        selector = S.LearnedSelector(folder, "corrected")
+        expected = model.predict(x[:, [S.FEATURES.index(c) for c in option.columns()]])
+        np.testing.assert_allclose(selector.predict_rows(x), expected, atol=1e-10)
     evaluated = tmp_path / "evaluated"
     result = evaluate(
         sample_ingest,
@@ -135,7 +201,25 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     # the same learners: only the choice among the same candidates differs
     assert (hlp["gap_correct"].to_numpy() == learned["gap_correct"].to_numpy()).all()
     md = (tmp_path / "reports" / "table1.md").read_text()
-    assert "| corrected | learned |" in md
+    for method in ("hlp", "hlp_learned", "line", "random", "hlp_oracle"):
+        assert f"| corrected | {method} |" in md
+    # every method is scored on the same trials, the oracles never below the selections
+    mine = trials[trials["mode"] == "corrected"]
+    by = mine.pivot_table("s_hlp", ["fold", "participant", "trial"], "method")
+    assert (by["hlp_oracle"] >= by["hlp"] - 1e-12).all()
+    assert (by["hlp_oracle_options"] >= by["hlp_learned"] - 1e-12).all()
+    baselines = json.loads((tmp_path / "reports" / "baselines.json").read_text())
+    assert {r["method"] for r in baselines["rows"]} >= {"hlp", "hlp_learned", "line"}
+    assert (tmp_path / "reports" / "baselines.png").stat().st_size > 0
+    # `hlp plan --selector` plans a scene file with the learned selection
+    scene = tmp_path / "scene.json"
+    scene.write_text(json.dumps(GOOD))
+    argv = ["plan", str(scene), "--mode", "corrected", "--models"]
+    argv += [str(sample_models / "corrected" / "fold_0"), "--selector"]
+    assert main([*argv, str(out / "corrected" / "fold_0")]) == 0
+    assert json.loads(capsys.readouterr().out)["selection"] == "learned"
+    assert main([*argv, str(tmp_path)]) == 2  # no selector there
+    assert "hlp select" in capsys.readouterr().err
     cal = json.loads((tmp_path / "reports" / "calibration_corrected.json").read_text())
     # The sample's people have too few demos for k up to 40: all counted as left out.
     assert cal["participants"] == cal["participants_left_out"] > 0

@@ -330,29 +330,3 @@ def row_candidates(scene: Layout, row: int) -> tuple[np.ndarray, np.ndarray]:
     gaps, obstacles = scene.row_elements(row)
     rects = np.vstack([scene.gaps_c[gaps], scene.obstacles_c[obstacles]]).reshape(-1, 4)
     return rects, np.concatenate([np.full(len(gaps), -1), obstacles]).astype(int)
-
-
-def line_choice(scene: Layout, row: int) -> tuple[str, int]:
-    """The straight-line rule for a row: the obstacle the start-target line runs into, else
-    the gap it passes through (nearest to it): ('object' | 'gap', index)."""
-    gaps, obstacles = scene.row_elements(row)
-    if len(obstacles):
-        ou = scene.obstacle_u()[obstacles]
-        band = ts.HAND_WIDTH / 2
-        on_line = (ou[:, 0] <= band) & (ou[:, 1] >= -band)
-        if on_line.any():
-            return "object", int(obstacles[np.flatnonzero(on_line)[0]])
-    if len(gaps):
-        mid = scene.gap_u[gaps].mean(axis=1)
-        inside = (scene.gap_u[gaps, 0] <= 0) & (scene.gap_u[gaps, 1] >= 0)
-        pick = np.flatnonzero(inside)[0] if inside.any() else int(np.argmin(np.abs(mid)))
-        return "gap", int(gaps[pick])
-    return "object", int(obstacles[int(np.argmin(np.abs(scene.obstacle_u()[obstacles].mean(1))))])
-
-
-def moved_on_line(scene: Layout) -> set[int]:
-    """The straight-line rule's moved set: every row obstacle the line runs into."""
-    ou = scene.obstacle_u()
-    band = ts.HAND_WIDTH / 2
-    hit = (scene.row_of >= 0) & (ou[:, 0] <= band) & (ou[:, 1] >= -band)
-    return {int(k) for k in np.flatnonzero(hit)}

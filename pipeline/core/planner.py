@@ -1,8 +1,22 @@
 """The HLP planner (hlp-reference.md §8): scene + trained models in, high-level plan out.
 
+One planner for every mode: the lab's two rows (`rows.TwoRows`, the paper's features and the
+mode's quirks) and any layout of N rows (`rows.AnyLayout`, the generalised model). The paper
+plans two rows and names the way to more ("the HLP can be run recursively for row pairs");
+over N rows this is its §8 with Cc scoring consecutive rows' element pairs:
+
+1. Candidates per row: the gaps Cg accepts and the obstacles Co accepts, or the best scored
+   of each if none is (§8 step 1). Gaps narrower than `min_gap_width` are closed. A row whose
+   every score is the learners' far-from-data constant is flagged out of distribution and
+   planned by the straight-line rule.
+2. Paths: one element per row, those whose every consecutive pair Cc accepts (the two best
+   scored if none is; §8 step 2); over many rows a beam keeps the best partial paths.
+3. Keypoints (§8 step 3), Ra's arm estimate and its collision along each path (§8 step 4).
+4. The path with the least arm collision (§8 step 5), or a learned selector's best
+   (`core.selection`).
+
 Pure: the models come in through the `Models` protocol (the train stage adapts its
-scikit-learn models to it). Works for any two-row scene (any number of obstacles per row).
-Planar (x, y) = Unity (x, z), metres, radians.
+scikit-learn models to it). Planar (x, y) = Unity (x, z), metres, radians.
 """
 
 from __future__ import annotations
@@ -14,12 +28,14 @@ import numpy as np
 
 from pipeline.core import arm
 from pipeline.core import geometry as g
+from pipeline.core import rows as rw
 from pipeline.core import selection as sel
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import Quirks
 
 SAFETY = 0.2  # sideways shift of axis-block new locations (§8 step 3)
 LINK_BAND = ts.HAND_WIDTH / 2
+BEAM = 64  # partial paths kept per row: more than a two-row scene's 7 x 7 element pairs
 
 
 class Models(Protocol):
@@ -38,7 +54,9 @@ class Models(Protocol):
         """Cd: the block an obstacle is moved to."""
 
     def arm(self, config: np.ndarray, dist: np.ndarray, direction: str) -> np.ndarray:
-        """Ra: next (theta_sh, theta_el) from the current one, displacement / L, direction."""
+        """Ra: next (theta_sh, theta_el) from the current one, displacement / L, direction.
+        Models may also offer `arm_batch(configs (k, 2), dists (k, 2), directions (k,))`,
+        the same for k segments at once (the planner asks it once per segment index)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,8 +64,8 @@ class Element:
     """A candidate of a row: a gap or an obstacle."""
 
     kind: str  # gap | object
-    index: int  # index into scene.gaps_bl or scene.obstacles_c
-    rect_c: np.ndarray
+    index: int  # index into the scene's gaps or obstacles
+    rect_c: np.ndarray = dataclasses.field(compare=False)  # equal and hashed by kind, index
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,18 +85,35 @@ class Step:
 
 @dataclasses.dataclass(frozen=True)
 class Plan:
-    """The high-level plan and what the evaluation needs of the planner's decisions."""
+    """The high-level plan and what the evaluation needs of the planner's decisions.
+
+    Attributes:
+        decisions, elements: per row 'gap' | 'object' and the chosen Element.
+        gap_labels, object_labels: the raw Cg and Co outputs (before the forced fallback).
+        candidates: the paper's candidate paths (an Element per row), in its find order,
+            and path_collisions their arm collision (the least-collision rule's choice).
+        options: what a learned selection chose among (`Options`), if one was asked for.
+        collision: the chosen path's arm collision (NaN if it is not a paper candidate).
+        ood_rows: rows planned by the straight-line rule, every score of theirs being the
+            learners' far-from-data constant.
+    """
 
     steps: tuple[Step, ...]
     collision: float  # total arm collision of the chosen path (0 if it was the only one)
-    decisions: tuple[str, str]  # per row: gap | object
-    elements: tuple[Element, Element]  # the chosen element per row
-    gap_labels: np.ndarray  # raw Cg output per gap (before the forced fallback)
-    object_labels: np.ndarray  # raw Co output per obstacle
+    decisions: tuple[str, ...]
+    elements: tuple[Element, ...]
+    gap_labels: np.ndarray
+    object_labels: np.ndarray
     candidate_paths: int
     path_collisions: tuple[float, ...]
-    candidates: tuple[tuple[Element, Element], ...] = ()  # every candidate path, in order
-    candidate_features: np.ndarray | None = None  # (candidates, len(selection.FEATURES))
+    candidates: tuple[tuple[Element, ...], ...] = ()
+    options: Options | None = None
+    ood_rows: tuple[int, ...] = ()
+
+    @property
+    def moved(self) -> tuple[int, ...]:
+        """Obstacle indices the plan moves."""
+        return tuple(e.index for e in self.elements if e.kind == "object")
 
 
 def new_location(rect_bl: np.ndarray, block: str, alpha: float = g.ALPHA) -> np.ndarray:
@@ -98,18 +133,165 @@ def new_location(rect_bl: np.ndarray, block: str, alpha: float = g.ALPHA) -> np.
     return np.array([bx + bw / 2, by + bh / 2, bw, bh])
 
 
-def _candidates(labels, scores, rows, row: int, open_=None) -> np.ndarray:
-    """Accepted indices of one row, or the best-scored one if none is (§8 step 1); only
-    elements with `open_` (default: all) are candidates."""
-    idx = np.flatnonzero((rows == row) & (True if open_ is None else open_))
-    if len(idx) == 0:
+def _accepted(labels, scores, idx) -> np.ndarray:
+    """The accepted ones of `idx`, or the best-scored one if none is (§8 step 1)."""
+    if not len(idx):
         return idx
-    accepted = idx[labels[idx] == 1]
-    return accepted if len(accepted) else idx[[int(np.argmax(scores[idx]))]]
+    ok = idx[labels[idx] == 1]
+    return ok if len(ok) else idx[[int(np.argmax(scores[idx]))]]
+
+
+def _far(models, name: str, scores: np.ndarray) -> np.ndarray:
+    far = getattr(models, "far", None)
+    return far(name, scores) if far is not None else np.zeros(len(scores), bool)
+
+
+@dataclasses.dataclass(frozen=True)
+class Learned:
+    """The learners' answers on a scene's elements."""
+
+    gap_labels: np.ndarray
+    gap_scores: np.ndarray
+    object_labels: np.ndarray
+    object_scores: np.ndarray
+    gap_features: np.ndarray  # (gaps, 5) Cg's features of every gap
+    object_features: np.ndarray  # (obstacles, 7) Co's features of every obstacle
+
+
+def row_candidates(model: rw.RowModel, learned: Learned, models, min_gap_width: float = 0.0):
+    """Per row, the candidate Elements (accepted gaps, then accepted obstacles, §8 step 1),
+    and the rows out of distribution (every score far from the data: planned by the
+    straight-line rule). Gaps narrower than `min_gap_width` [m] are closed."""
+    gap_far = _far(models, "gap", learned.gap_scores)
+    obj_far = _far(models, "object", learned.object_scores)
+    gaps_c = model.gaps_c
+    out, ood = [], []
+    for r in range(model.rows):
+        gaps, obstacles = rw.row_elements(model, r)
+        gaps = gaps[gaps_c[gaps, 2] >= min_gap_width]
+        if len(gaps) + len(obstacles) and gap_far[gaps].all() and obj_far[obstacles].all():
+            kind, index = rw.line_choice(model, r)
+            out.append([Element(kind, index, rw.rect_of(model, kind, index))])
+            ood.append(r)
+            continue
+        out.append(
+            [
+                Element("gap", int(i), gaps_c[i])
+                for i in _accepted(learned.gap_labels, learned.gap_scores, gaps)
+            ]
+            + [
+                Element("object", int(i), model.obstacles_c[i])
+                for i in _accepted(learned.object_labels, learned.object_scores, obstacles)
+            ]
+        )
+    return out, tuple(ood)
+
+
+def pair_scores(model: rw.RowModel, models: Models, candidates) -> list[tuple]:
+    """Cc's (labels, scores) of every pair of consecutive rows' candidates (one (n_r,
+    n_r+1) matrix each), from one learner call."""
+    features = [
+        model.path_features(candidates[r], candidates[r + 1]) for r in range(len(candidates) - 1)
+    ]
+    if not features:
+        return []
+    labels, scores = models.paths(np.vstack([f.reshape(-1, 4) for f in features]))
+    out, at = [], 0
+    for f in features:
+        n = f.shape[0] * f.shape[1]
+        out.append(
+            (labels[at : at + n].reshape(f.shape[:2]), scores[at : at + n].reshape(f.shape[:2]))
+        )
+        at += n
+    return out
+
+
+def candidate_paths(candidates, pairs, beam: int = BEAM) -> list[tuple[int, ...]]:
+    """The candidate paths (§8 step 2), an index into each row's candidates: those whose
+    every consecutive pair Cc accepts or, if none is, the two best scored. Over N rows a
+    beam keeps the `beam` best partial paths (fewest rejected pairs, then the highest
+    summed Cc score). Returned in the paper's find order (the last row's index outermost).
+    """
+    if not candidates:
+        return [()]
+    partial = [((i,), 0, 0.0) for i in range(len(candidates[0]))]
+    for labels, scores in pairs:
+        grown = [
+            ((*path, j), rejected + int(labels[path[-1], j] == 0), total + scores[path[-1], j])
+            for path, rejected, total in partial
+            for j in range(labels.shape[1])
+        ]
+        grown.sort(key=lambda p: (p[1], -p[2]))
+        partial = grown[:beam]
+    kept = [p for p in partial if p[1] == 0] or partial[:2]
+    return sorted((p[0] for p in kept), key=lambda path: path[::-1])
+
+
+def all_elements(model: rw.RowModel, candidates, ood, min_gap_width: float = 0.0):
+    """Per row every element (open gaps, then obstacles): the learned selection's widest
+    choice; a row out of distribution keeps its straight-line element."""
+    out = []
+    for r in range(model.rows):
+        if r in ood:
+            out.append(candidates[r])
+            continue
+        gaps, obstacles = rw.row_elements(model, r)
+        gaps = gaps[model.gaps_c[gaps, 2] >= min_gap_width]
+        out.append(
+            [Element("gap", int(i), model.gaps_c[i]) for i in gaps]
+            + [Element("object", int(i), model.obstacles_c[i]) for i in obstacles]
+        )
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Options:
+    """What a learned selection chooses among, and what it knows of it.
+
+    Attributes:
+        rows: per row its Elements; features: per row (elements, len(selection.FEATURES)).
+        paper_paths: the paper's candidate paths, an index into each row's Elements.
+    """
+
+    rows: tuple[tuple[Element, ...], ...]
+    features: tuple[np.ndarray, ...]
+    paper_paths: tuple[tuple[int, ...], ...]
+
+    def path(self, index: tuple[int, ...]) -> tuple[Element, ...]:
+        return tuple(self.rows[r][i] for r, i in enumerate(index))
+
+
+def options(model, learned, rows, paper_paths) -> Options:
+    """`Options` over `rows` (per row its Elements); the paper's paths as Element tuples."""
+    where = [{e: i for i, e in enumerate(elements)} for elements in rows]
+    return Options(
+        rows=tuple(tuple(r) for r in rows),
+        features=tuple(sel.row_features(model, learned, rows)),
+        paper_paths=tuple(tuple(where[r][e] for r, e in enumerate(path)) for path in paper_paths),
+    )
+
+
+def _scene(scene, models: Models, quirks: Quirks, min_gap_width: float):
+    """(row model, the learners' answers, per row the paper's candidates, rows out of
+    distribution) of a scene."""
+    model = rw.row_model(scene, quirks)
+    gap_features, object_features = model.gap_features(), model.object_features()
+    gap_labels, gap_scores = models.gaps(gap_features)
+    obj_labels, obj_scores = models.objects(object_features)
+    learned = Learned(
+        np.asarray(gap_labels),
+        gap_scores,
+        np.asarray(obj_labels),
+        obj_scores,
+        np.asarray(gap_features, float).reshape(-1, 5),
+        np.asarray(object_features, float).reshape(-1, 7),
+    )
+    candidates, ood = row_candidates(model, learned, models, min_gap_width)
+    return model, learned, candidates, ood
 
 
 def plan(
-    scene: ts.Scene,
+    scene,
     models: Models,
     lengths: arm.ArmLengths,
     start_config,
@@ -117,181 +299,164 @@ def plan(
     quirks: Quirks,
     min_gap_width: float = 0.0,
     selector: sel.Selector | None = None,
+    beam: int = BEAM,
+    describe: bool = False,
 ) -> Plan:
-    """Plan a reach (§8): candidates, path classification, keypoints, arm, selection.
+    """Plan a reach (§8) through a two-row scene (`taskspace.Scene`) or any layout
+    (`layout.Layout`): candidates, path classification, keypoints, arm, selection.
 
     Gaps narrower than `min_gap_width` [m] are closed (never candidates): a robot's scene
     abstraction for a hand wider than a person's; the learned models are unchanged. The
-    path with the least arm collision is chosen (§8 step 4), or `selector`'s best.
+    path with the least arm collision among the paper's candidates is chosen (§8 step 5),
+    or `selector`'s best among its options: the same candidates, or (`selector.wide`) every
+    combination of the rows' elements, the arm then estimated along the chosen path only.
+    `describe` also keeps every combination as the plan's options (the select stage's
+    training rows) beside the paper's choice.
     """
-    gap_labels, gap_scores = models.gaps(ts.gap_features(scene))
-    obj_labels, obj_scores = models.objects(ts.object_features(scene))
-    gaps_c = ts.gaps_c(scene)
-    open_gaps = gaps_c[:, 2] >= min_gap_width
-    rows = []
-    for r in (0, 1):
-        gaps = _candidates(gap_labels, gap_scores, scene.gap_row, r, open_gaps)
-        objs = _candidates(obj_labels, obj_scores, scene.obstacle_row, r)
-        rows.append(
-            [Element("gap", int(i), gaps_c[i]) for i in gaps]
-            + [Element("object", int(i), scene.obstacles_c[i]) for i in objs]
+    model, learned, candidates, ood = _scene(scene, models, quirks, min_gap_width)
+    occluders = model.path_occluders()
+    pairs = pair_scores(model, models, candidates)
+    paths = candidate_paths(candidates, pairs, beam)
+    elements = [tuple(candidates[r][i] for r, i in enumerate(path)) for path in paths]
+    wide = describe or bool(getattr(selector, "wide", False))
+    rows = all_elements(model, candidates, ood, min_gap_width) if wide else candidates
+    opts = options(model, learned, rows, elements) if selector is not None or describe else None
+    estimated, collisions = None, np.full(len(paths), np.nan)
+    if selector is None or describe:  # the paper's rule: the least arm collision
+        segments = [path_segments(model, models, elems) for elems in elements]
+        estimated = arm_paths(
+            segments, models, lengths, start_config, start_joints, occluders, quirks
         )
-    first, second = rows
-    is_obj = [np.array([e.kind == "object" for e in row]) for row in rows]
-    normaliser = ts.TABLE_WIDTH if quirks.consistent_test_features else ts.DIAG_T
-    features = ts.path_features(
-        scene,
-        np.array([e.rect_c for e in first]),
-        np.array([e.rect_c for e in second]),
-        is_obj[0],
-        is_obj[1],
-        normaliser,
-        walls_as_bl=quirks.walls_as_bl,
-        perpendicular=quirks.perpendicular_band,
-        exact_removal=quirks.exact_rect_removal,
-    )
-    labels, scores = models.paths(features.reshape(-1, 4))
-    labels = labels.reshape(len(first), len(second))
-    scores = scores.reshape(len(first), len(second))
-    if not labels.any():
-        top = np.argsort(-scores, axis=None, kind="stable")[:2]
-        labels.flat[top] = 1
-    pairs = [(i, j) for j in range(len(second)) for i in range(len(first)) if labels[i, j]]
-    test_time = not quirks.consistent_test_features
-
-    def free_of(k):
-        return ts.direction_free(scene, k, test_time=test_time)
-
-    paths = [path_segments(scene, models, (first[i], second[j]), free_of) for i, j in pairs]
-    occluders = ts.path_occluders(scene, quirks.walls_as_bl)
-    estimated = [
-        _arm_along(
-            path,
-            models,
-            lengths,
-            start_config,
-            start_joints,
-            occluders,
-            quirks,
-            with_collision=len(paths) > 1,
+        collisions = (
+            arm_collisions([sweeps for _, sweeps in estimated], occluders, quirks)
+            if len(paths) > 1
+            else np.zeros(len(paths))
         )
-        for path in paths
-    ]
-    collisions = [c for _, c in estimated]
-    candidates = tuple((first[i], second[j]) for i, j in pairs)
-    features = sel.candidate_features(
-        candidates,
-        gap_scores,
-        obj_scores,
-        scene.gap_row,
-        scene.obstacle_row,
-        np.array([scores[i, j] for i, j in pairs]),
-        collisions,
-        float(scene.start[0]),
-    )
-    best = sel.choose(features, collisions, selector)
-    i, j = pairs[best]
+    if selector is None:
+        best = int(np.argmin(collisions)) if len(paths) > 1 else 0  # the first on ties
+        steps, chosen = tuple(estimated[best][0]), elements[best]
+    else:
+        chosen = opts.path(sel.choose(opts.features, selector, None if wide else opts.paper_paths))
+        segs = [path_segments(model, models, chosen)]
+        steps = tuple(
+            arm_paths(segs, models, lengths, start_config, start_joints, occluders, quirks)[0][0]
+        )
+    collision = collisions[elements.index(chosen)] if chosen in elements else np.nan
     return Plan(
-        steps=tuple(estimated[best][0]),
-        collision=collisions[best],
-        decisions=(first[i].kind, second[j].kind),
-        elements=(first[i], second[j]),
-        gap_labels=np.asarray(gap_labels),
-        object_labels=np.asarray(obj_labels),
+        steps=steps,
+        collision=float(collision),
+        decisions=tuple(e.kind for e in chosen),
+        elements=chosen,
+        gap_labels=learned.gap_labels,
+        object_labels=learned.object_labels,
         candidate_paths=len(paths),
-        path_collisions=tuple(collisions),
-        candidates=candidates,
-        candidate_features=features,
+        path_collisions=tuple(float(c) for c in collisions),
+        candidates=tuple(elements),
+        options=opts,
+        ood_rows=ood,
     )
 
 
-def path_segments(scene, models: Models, elements, free_of) -> list[tuple]:
+def path_segments(model: rw.RowModel, models: Models, elements) -> list[tuple]:
     """The segments of one candidate path, new locations inserted (§8 step 3): per segment
-    (action, label, start_c, end_c, end_is_object, moved_to). `scene` is a two-row or a
-    general scene (start, target and obstacle rectangles, names); `free_of(k)` the
-    direction-block free fractions (8,) of obstacle k."""
-    target_corner = scene.target_bl[:2]
+    (action, label, start_c, end_c, end_is_object, moved_to)."""
     segments = []
-    start_c = np.array([*scene.start, 0.0, 0.0])
-    hand = scene.start
+    start_c = np.array([*model.start, 0.0, 0.0])
     for e in elements:
-        if e.kind == "gap":
-            segments.append(("gap", f"gap {e.index + 1}", start_c, e.rect_c, False, None))
-            start_c, hand = e.rect_c, e.rect_c[:2]
-            continue
-        bl = scene.obstacles_bl[e.index]
-        hand_dir = g.dir8(hand, bl[:2]) or "none"
-        target_dir = g.dir8(bl[:2], target_corner) or "none"
-        block = models.direction(free_of(e.index), hand_dir, target_dir)
-        new_c = new_location(bl, block)
-        segments.append(("object", scene.names[e.index], start_c, e.rect_c, True, block))
-        segments.append(("new_location", "new location", e.rect_c, new_c, False, None))
-        start_c, hand = new_c, new_c[:2]
-    segments.append(("target", "Target", start_c, scene.target_c, False, None))
+        block = None
+        if e.kind == "object":
+            block = models.direction(*_direction_query(model, start_c, e))
+        segments += _element_segments(model, start_c, e, block)
+        start_c = segments[-1][3]
+    segments.append(("target", "Target", start_c, model.target_c, False, None))
     return segments
 
 
-def _arm_along(
-    segments,
+def _direction_query(model: rw.RowModel, start_c: np.ndarray, e: Element):
+    """Cd's inputs for obstacle `e` approached from `start_c`: (free fractions, hand_dir,
+    target_dir)."""
+    bl = model.obstacles_bl[e.index]
+    hand_dir = g.dir8(start_c[:2], bl[:2]) or "none"
+    target_dir = g.dir8(bl[:2], model.target_bl[:2]) or "none"
+    return model.direction_free(e.index), hand_dir, target_dir
+
+
+def _element_segments(model: rw.RowModel, start_c: np.ndarray, e: Element, block: str | None):
+    """Through a gap, or to an obstacle and on to the expected new location of Cd's
+    `block`."""
+    if e.kind == "gap":
+        return [("gap", f"gap {e.index + 1}", start_c, e.rect_c, False, None)]
+    new_c = new_location(model.obstacles_bl[e.index], block)
+    return [
+        ("object", model.names[e.index], start_c, e.rect_c, True, block),
+        ("new_location", "new location", e.rect_c, new_c, False, None),
+    ]
+
+
+def _arm_predict(models: Models, configs: np.ndarray, dists: np.ndarray, directions) -> np.ndarray:
+    """Ra's next configurations (k, 2), in one batched call when the models have one."""
+    batch = getattr(models, "arm_batch", None)
+    if batch is not None:
+        return np.asarray(batch(configs, dists, directions), float).reshape(-1, 2)
+    return np.array(
+        [models.arm(c, d, k) for c, d, k in zip(configs, dists, directions, strict=True)], float
+    ).reshape(-1, 2)
+
+
+def arm_paths(
+    paths_segments,
     models: Models,
     lengths: arm.ArmLengths,
     config,
     joints,
     occluders: np.ndarray,
     quirks: Quirks,
-    with_collision: bool,
 ):
-    """Estimated configurations and joints per segment and the path's arm collision."""
-    steps, sweeps = arm_steps(segments, models, lengths, config, joints, occluders, quirks)
-    total = arm_collision(sweeps, occluders, quirks) if with_collision else 0.0
-    return steps, total
-
-
-def arm_steps(
-    segments,
-    models: Models,
-    lengths: arm.ArmLengths,
-    config,
-    joints,
-    occluders: np.ndarray,
-    quirks: Quirks,
-):
-    """(steps, sweeps): the estimated configuration and joints per segment, and per segment
-    the link sweep (old joints, new joints, which occluders count) for `arm_collision`.
+    """Per path (steps, sweeps): the estimated configuration and joints per segment, and per
+    segment the link sweep (old joints, new joints, which occluders count) for
+    `arm_collisions`. Ra is asked once per segment index for every path that has it.
 
     Occluders are removed cumulatively along the path (an object stops being an obstacle
     from the segment that approaches it on).
     """
-    config = np.asarray(config, float)
-    joints = {k: np.asarray(v, float) for k, v in joints.items()}
-    include = np.ones(len(occluders), bool)
-    steps, sweeps = [], []
-    start_is_object = False
-    for action, label, start_c, end_c, end_is_object, moved_to in segments:
-        direction = g.dir8(start_c[:2], end_c[:2]) or "none"
-        dist = (end_c[:2] - start_c[:2]) / lengths.total
-        new_config = np.asarray(models.arm(config, dist, direction), float)
-        new_joints = arm.forward_kinematics(end_c[:2], new_config, lengths)
-        for rect, flag in ((start_c, start_is_object), (end_c, end_is_object)):
-            if flag:
-                include &= ~g.same_rect(occluders, rect, quirks.exact_rect_removal)
-        sweeps.append((joints, new_joints, include.copy()))
-        steps.append(
-            Step(
-                action,
-                label,
-                start_c,
-                end_c,
-                end_is_object,
-                direction,
-                new_config,
-                new_joints,
-                moved_to,
+    n = len(paths_segments)
+    configs = np.tile(np.asarray(config, float), (n, 1))
+    joints = [{k: np.asarray(v, float) for k, v in joints.items()} for _ in range(n)]
+    include = [np.ones(len(occluders), bool) for _ in range(n)]
+    start_is_object = [False] * n
+    steps = [[] for _ in range(n)]
+    sweeps = [[] for _ in range(n)]
+    for s in range(max((len(p) for p in paths_segments), default=0)):
+        active = [k for k in range(n) if s < len(paths_segments[k])]
+        segs = [paths_segments[k][s] for k in active]
+        directions = [g.dir8(seg[2][:2], seg[3][:2]) or "none" for seg in segs]
+        dists = np.array([(seg[3][:2] - seg[2][:2]) / lengths.total for seg in segs])
+        new_configs = _arm_predict(models, configs[active], dists, directions)
+        for k, seg, direction, new_config in zip(
+            active, segs, directions, new_configs, strict=True
+        ):
+            action, label, start_c, end_c, end_is_object, moved_to = seg
+            new_joints = arm.forward_kinematics(end_c[:2], new_config, lengths)
+            for rect, flag in ((start_c, start_is_object[k]), (end_c, end_is_object)):
+                if flag:
+                    include[k] &= ~g.same_rect(occluders, rect, quirks.exact_rect_removal)
+            sweeps[k].append((joints[k], new_joints, include[k].copy()))
+            steps[k].append(
+                Step(
+                    action,
+                    label,
+                    start_c,
+                    end_c,
+                    end_is_object,
+                    direction,
+                    new_config,
+                    new_joints,
+                    moved_to,
+                )
             )
-        )
-        config, joints = new_config, new_joints
-        start_is_object = end_is_object
-    return steps, sweeps
+            configs[k], joints[k] = new_config, new_joints
+            start_is_object[k] = end_is_object
+    return list(zip(steps, sweeps, strict=True))
 
 
 LINKS = (("neck", "shoulder"), ("shoulder", "elbow"), ("elbow", "hand"))

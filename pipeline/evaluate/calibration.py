@@ -10,13 +10,16 @@ k = 0, the learned selection as it is, is the baseline of the same trials).
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from pipeline.core import calibration as C
-from pipeline.evaluate.planning import planned_candidates
+from pipeline.core.modes import quirks
+from pipeline.core.planner import plan
+from pipeline.evaluate.planning import element_agreements, test_demos
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.selector import LearnedSelector
 
@@ -39,21 +42,33 @@ def candidates(
     its s_HLP against the person."""
     models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
     selector = LearnedSelector(Path(selectors_dir) / mode / f"fold_{fold}", mode)
+    q = quirks(mode)
     rows = []
-    for p, trial, result, s_hlp in planned_candidates(
-        ingest_dir, seg_dir, mode, participants, models
-    ):
-        scores = selector.score(result.candidate_features)
-        for k, (e1, e2) in enumerate(result.candidates):
+    for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        result = plan(
+            demo.scene, models, demo.lengths, demo.config, demo.joints, q, selector=selector
+        )
+        opts = result.options
+        scores = [np.round(selector.score(f), 12) if len(f) else np.zeros(0) for f in opts.features]
+        agree = element_agreements(demo, opts.rows)
+        # the paths the selection chooses among: every combination, or the paper's candidates
+        paths = (
+            itertools.product(*map(range, map(len, opts.rows)))
+            if selector.wide
+            else (opts.paper_paths)
+        )
+        for k, path in enumerate(paths):
             rows.append(
                 {
                     "fold": fold,
-                    "participant": p,
-                    "trial": trial,
+                    "participant": demo.participant,
+                    "trial": demo.trial,
                     "candidate": k,
-                    "score": float(scores[k]),
-                    "objects": sum(e.kind == "object" for e in (e1, e2)),
-                    "s_hlp": s_hlp[k],
+                    "score": float(sum(scores[r][i] for r, i in enumerate(path))),
+                    "objects": sum(opts.rows[r][i].kind == "object" for r, i in enumerate(path)),
+                    "s_hlp": float(np.mean([agree[r][i] for r, i in enumerate(path)]))
+                    if path
+                    else 1.0,
                 }
             )
     return rows

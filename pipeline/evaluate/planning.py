@@ -1,105 +1,288 @@
-"""Plan every segmented demo of a fold's test participants and score it against the human."""
+"""Plan every segmented demo of a fold's test participants and score it against the person,
+beside the baselines, in every mode through one planner.
+
+Methods, each scored the same way row for row (`score`):
+    hlp           the paper's least-collision selection
+    hlp_learned   the learned selection among the same candidates (a fold's selector)
+    line          the straight-line rule: per row the obstacle the start-target line runs
+                  into, else the gap it passes through (it moves every obstacle on the line)
+    majority      on a scene some of the fold's training participants did: per row their
+                  most common decision, and their most common element of that kind
+    random        per row any of its elements, uniformly
+    hlp_oracle    the best, for this person, of the paper's candidates (a diagnostic of the
+                  selection, not a planner)
+    hlp_oracle_options  the same of the paths the learned selection chose among
+
+Per trial and method: s_HLP = 1/(2N) sum_n D_n (D_n + E_n) over the N rows (D_n the same
+decision, E_n the same element too: the paper's definition), I(D), I(E), exact-set
+agreement and the Jaccard index of the obstacles moved. The two-row modes also keep Table
+I's columns: the reference's E_n (raw classifier outputs, Q32), the learners' accuracies and
+the arm configuration error.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
 
 from pipeline import schemas, tables
-from pipeline.core import metric as M
+from pipeline.core import arm, metric
+from pipeline.core import layout_segmentation as ls
+from pipeline.core import rows as rw
 from pipeline.core.modes import quirks
-from pipeline.core.planner import plan
+from pipeline.core.planner import Plan, plan
+from pipeline.dataset import BLOCK_NAMES
+from pipeline.demos import demo_trials, participant_layout_demos
 from pipeline.segmented import human_of, segmented_demos, start_state
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.selector import FILE as SELECTOR_FILE
 from pipeline.train.selector import LearnedSelector
 
+BASELINES = ("line", "majority", "random")
+METHODS = ("hlp", "hlp_learned", *BASELINES, "hlp_oracle", "hlp_oracle_options")
+Choices = tuple[tuple[str, int], ...]  # per row (gap | object, index)
 
-def evaluate_fold(
-    ingest_dir: str,
-    seg_dir: str,
-    models_dir: str,
-    mode: str,
-    fold: int,
-    participants: list[str],
-    selectors_dir: str | None = None,
-) -> list[dict]:
-    """Per-trial results of one mode and fold: the paper's least-collision selection
-    (method `hlp`) and, when `selectors_dir` holds this fold's selector, the learned one
-    (method `hlp_learned`)."""
-    q = quirks(mode)
-    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
-    selector = None
-    if selectors_dir is not None:
-        folder = Path(selectors_dir) / mode / f"fold_{fold}"
-        if (folder / SELECTOR_FILE).exists():
-            selector = LearnedSelector(folder, mode)
-    keypoints = tables.read(Path(seg_dir) / mode / "keypoints.parquet", schemas.KEYPOINTS)
+
+@dataclasses.dataclass(frozen=True)
+class TestDemo:
+    """A segmented demo as the evaluation plans and scores it.
+
+    Attributes:
+        scene: a two-row `taskspace.Scene` or a `layout.Layout` (mirrored for a left-hander
+            where the mode mirrors).
+        choices: per row what the person did; moved: every obstacle the person moved.
+        scene_key: the layout as placed (mirroring undone, mm), to find the same scene in
+            other participants' demos.
+        human, configs, interaction: two-row modes only: the reference metric's flags, the
+            person's keypoint configurations (rad), the interaction flags.
+    """
+
+    participant: str
+    trial: int
+    block: str
+    mirrored: bool
+    scene: object
+    lengths: arm.ArmLengths
+    config: np.ndarray
+    joints: dict
+    choices: Choices
+    moved: frozenset[int]
+    scene_key: tuple
+    human: metric.Human | None = None
+    configs: np.ndarray | None = None
+    interaction: str | None = None
+
+
+def scene_key(scene, mirrored: bool) -> tuple:
+    """The layout as placed, mirroring undone, to the millimetre."""
+    sign = -1.0 if mirrored else 1.0
+    target = scene.target_c[:2] if hasattr(scene, "target_c") else scene.target
+
+    def mm(xy):
+        return (round(sign * float(xy[0]) * 1000), round(float(xy[1]) * 1000))
+
+    obstacles = sorted((n, *mm(c[:2])) for n, c in zip(scene.names, scene.obstacles_c, strict=True))
+    return (tuple(obstacles), mm(target), mm(scene.start))
+
+
+def unmirror(scene, choices: Choices, mirrored: bool) -> Choices:
+    """Choices with gap indices as in the unmirrored scene (gaps run the other way along a
+    mirrored row); obstacles keep their index. Its own inverse."""
+    if not mirrored:
+        return choices
+    model = rw.row_model(scene, quirks("corrected"))
     out = []
-    for p in participants:
-        kp = keypoints.filter(pc.equal(keypoints["participant"], p)).to_pylist()
-        for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
-            scene = demo.inp.scene
-            lengths, config, joints = start_state(demo.inp, row)
-            human = human_of(row, scene)
-            human_cfg = np.array(
-                [
-                    [k["theta_sh"], k["theta_el"]]
-                    for k in kp
-                    if k["trial"] == demo.trial and k["k"] > 0
-                ]
-            )
-            for method, chooser in (("hlp", None), ("hlp_learned", selector)):
-                if method == "hlp_learned" and selector is None:
-                    continue
-                t0 = time.perf_counter()
-                result = plan(scene, models, lengths, config, joints, q, selector=chooser)
-                seconds = time.perf_counter() - t0
-                out.append(
-                    {
-                        "participant": p,
-                        "trial": demo.trial,
-                        "mode": mode,
-                        "block": "structured",
-                        "method": method,
-                        "rows": 2,
-                        "fold": fold,
-                        "interaction": row["interaction"],
-                        **_scored(result, human, scene, human_cfg, q),
-                        "plan_seconds": seconds,
-                    }
-                )
-    return out
+    for r, (kind, index) in enumerate(choices):
+        if kind == "gap":
+            gaps = rw.row_elements(model, r)[0]
+            index = int(gaps[len(gaps) - 1 - int(np.flatnonzero(gaps == index)[0])])
+        out.append((kind, index))
+    return tuple(out)
 
 
-def _scored(result, human: M.Human, scene, human_cfg: np.ndarray, q) -> dict:
-    """One plan against the person: decisions, elements, D_n, E_n, s_HLP in both
-    definitions, learner accuracies, the arm's configuration error."""
-    chosen = tuple(e.index for e in result.elements)
-    paper = M.score_elements(human, result.decisions, chosen)
-    ref = M.score_reference(
-        human,
-        result.decisions,
-        result.gap_labels,
-        result.object_labels,
-        scene.gap_row,
-        scene.obstacle_row,
+def _two_row_demos(ingest_dir, seg_dir, mode: str, participant: str):
+    keypoints = tables.read(
+        Path(seg_dir) / mode / "keypoints.parquet",
+        schemas.KEYPOINTS,
+        filters=[("participant", "=", participant)],
+    ).to_pylist()
+    configs = defaultdict(list)
+    for k in keypoints:
+        if k["k"] > 0:
+            configs[k["trial"]].append([k["theta_sh"], k["theta_el"]])
+    for demo, row in segmented_demos(ingest_dir, seg_dir, mode, participant):
+        scene = demo.inp.scene
+        lengths, config, joints = start_state(demo.inp, row)
+        human = human_of(row, scene)
+        mirrored = bool(quirks(mode).mirror_left_handed and demo.handedness == "left")
+        yield TestDemo(
+            participant=participant,
+            trial=demo.trial,
+            block="structured",
+            mirrored=mirrored,
+            scene=scene,
+            lengths=lengths,
+            config=config,
+            joints=joints,
+            choices=tuple(zip(human.decisions, human.elements, strict=True)),
+            moved=frozenset(int(i) for i in np.flatnonzero(human.object_flags)),
+            scene_key=scene_key(scene, mirrored),
+            human=human,
+            configs=np.array(configs[demo.trial]).reshape(-1, 2),
+            interaction=row["interaction"],
+        )
+
+
+def _layout_demos(ingest_dir, seg_dir, mode: str, participant: str):
+    demos = tables.read(
+        Path(seg_dir) / mode / "demos.parquet",
+        schemas.LAYOUT_DEMOS,
+        filters=[("participant", "=", participant)],
     )
+    mine = set(demos.filter(pc.equal(demos["status"], "segmented"))["trial"].to_pylist())
+    trials = demo_trials(Path(ingest_dir), BLOCK_NAMES)
+    rows = [
+        r
+        for r in trials.filter(pc.equal(trials["participant"], participant)).to_pylist()
+        if r["trial"] in mine
+    ]
+    mirror = quirks(mode).mirror_left_handed
+    for demo in participant_layout_demos(Path(ingest_dir), participant, rows, mirror):
+        if demo.inp is None:
+            continue
+        seg = ls.segment(demo.inp)
+        scene = demo.inp.scene
+        lengths, config, joints = arm.start_state(
+            demo.inp.hand[0], demo.inp.shoulder[0], demo.inp.elbow[0], seg.lengths
+        )
+        mirrored = bool(mirror and demo.handedness == "left")
+        yield TestDemo(
+            participant=participant,
+            trial=demo.trial,
+            block=demo.block,
+            mirrored=mirrored,
+            scene=scene,
+            lengths=lengths,
+            config=config,
+            joints=joints,
+            choices=tuple(zip(seg.decisions, seg.elements, strict=True)),
+            moved=frozenset(seg.moved),
+            scene_key=scene_key(scene, mirrored),
+        )
+
+
+def test_demos(ingest_dir, seg_dir, mode: str, participants):
+    """Every segmented demo of `participants` in `mode`, as `TestDemo`s, in trial order."""
+    demos = _layout_demos if quirks(mode).general_layout else _two_row_demos
+    for p in participants:
+        yield from demos(ingest_dir, seg_dir, mode, p)
+
+
+def score(demo: TestDemo, choices: Choices, moved) -> dict:
+    """One plan's choices and moved set against the person (module docstring)."""
+    d = [int(h[0] == c[0]) for h, c in zip(demo.choices, choices, strict=True)]
+    e = [int(dn and h == c) for dn, h, c in zip(d, demo.choices, choices, strict=True)]
+    union = set(demo.moved) | set(moved)
+    n = len(d)
+    return {
+        "s_hlp": metric.s_hlp(d, e) if n else 1.0,
+        "i_d": sum(d) / n if n else 1.0,
+        "i_e": sum(e) / n if n else 1.0,
+        "exact": set(demo.moved) == set(moved),
+        "jaccard": len(set(demo.moved) & set(moved)) / len(union) if union else 1.0,
+        "moved_human": len(demo.moved),
+        "moved_plan": len(set(moved)),
+        "_d": d,
+        "_e": e,
+    }
+
+
+def _agreement(human: tuple[str, int], e) -> float:
+    """D_n (D_n + E_n) / 2 of one row's element against the person's choice."""
+    return (human[0] == e.kind) * (1 + (human == (e.kind, e.index))) / 2
+
+
+def row_agreements(demo: TestDemo, paths) -> list[list[float]]:
+    """Per path (an Element per row), per row: D_n (D_n + E_n) / 2 against the person."""
+    return [[_agreement(h, e) for h, e in zip(demo.choices, p, strict=True)] for p in paths]
+
+
+def element_agreements(demo: TestDemo, rows) -> list[list[float]]:
+    """Per row (its Elements), per element: D_n (D_n + E_n) / 2 against the person."""
+    return [[_agreement(h, e) for e in row] for h, row in zip(demo.choices, rows, strict=True)]
+
+
+def majority_choices(ingest_dir, seg_dir, mode: str, participants) -> dict[tuple, list[Choices]]:
+    """Per scene (`scene_key`), the unmirrored choices of each of `participants` who did it."""
+    out = defaultdict(list)
+    for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        out[demo.scene_key].append(unmirror(demo.scene, demo.choices, demo.mirrored))
+    return dict(out)
+
+
+def majority_plan(demo: TestDemo, others: list[Choices]) -> Choices:
+    """Per row the most common decision of `others`, then their most common element of that
+    kind (ties to the first met), in the demo's own (maybe mirrored) indices."""
+    vote = []
+    for r in range(len(demo.choices)):
+        kind = Counter(c[r][0] for c in others).most_common(1)[0][0]
+        element = Counter(c[r][1] for c in others if c[r][0] == kind).most_common(1)[0][0]
+        vote.append((kind, element))
+    return unmirror(demo.scene, tuple(vote), demo.mirrored)
+
+
+def random_plan(demo: TestDemo, rng: np.random.Generator) -> Choices:
+    """Per row any of its gaps and obstacles, uniformly."""
+    model = rw.row_model(demo.scene, quirks("corrected"))
+    out = []
+    for r in range(model.rows):
+        gaps, obstacles = rw.row_elements(model, r)
+        options = [("gap", int(i)) for i in gaps] + [("object", int(i)) for i in obstacles]
+        out.append(options[int(rng.integers(len(options)))])
+    return tuple(out)
+
+
+def line_moved(demo: TestDemo) -> set[int]:
+    """The straight-line rule's moved set: every row obstacle the line runs into."""
+    model = rw.row_model(demo.scene, quirks("corrected"))
+    hit = (model.obstacle_row >= 0) & rw.on_line(model.obstacle_intervals())
+    return {int(k) for k in np.flatnonzero(hit)}
+
+
+def _label(scene, kind: str, index: int) -> str:
+    return scene.names[index] if kind == "object" else f"gap {index + 1}"
+
+
+def _choices_of(p: Plan) -> Choices:
+    return tuple((e.kind, e.index) for e in p.elements)
+
+
+def _two_row_columns(demo: TestDemo, p: Plan, q, scored: dict) -> dict:
+    """Table I's columns of a two-row plan: both E_n definitions, the learners' accuracies
+    and the arm configuration error."""
+    human, scene = demo.human, demo.scene
+    ref = metric.score_reference(
+        human, p.decisions, p.gap_labels, p.object_labels, scene.gap_row, scene.obstacle_row
+    )
+    paper = metric.Score(tuple(scored["_d"]), tuple(scored["_e"]))
     used = paper if q.paper_metric else ref
-    plan_cfg = np.array([s.config for s in result.steps])
-    match = result.decisions == human.decisions and len(plan_cfg) == len(human_cfg)
+    plan_cfg = np.array([s.config for s in p.steps])
+    match = p.decisions == human.decisions and len(plan_cfg) == len(demo.configs)
+    err = (plan_cfg - demo.configs) if match else None
     return {
         "human_row1": human.decisions[0],
         "human_row2": human.decisions[1],
-        "plan_row1": result.decisions[0],
-        "plan_row2": result.decisions[1],
+        "plan_row1": p.decisions[0],
+        "plan_row2": p.decisions[1],
         "human_element1": human.elements[0],
         "human_element2": human.elements[1],
-        "plan_element1": chosen[0],
-        "plan_element2": chosen[1],
+        "plan_element1": p.elements[0].index,
+        "plan_element2": p.elements[1].index,
         "d1": used.d[0],
         "d2": used.d[1],
         "e1": used.e[0],
@@ -111,31 +294,130 @@ def _scored(result, human: M.Human, scene, human_cfg: np.ndarray, q) -> dict:
         "e2_paper": paper.e[1],
         "e1_reference": ref.e[0],
         "e2_reference": ref.e[1],
-        "gap_correct": int((result.gap_labels == human.gap_flags).sum()),
+        "gap_correct": int((p.gap_labels == human.gap_flags).sum()),
         "gaps": len(human.gap_flags),
-        "object_correct": int((result.object_labels == human.object_flags).sum()),
+        "object_correct": int((p.object_labels == human.object_flags).sum()),
         "objects": len(human.object_flags),
-        "config_sq_error_sh": float(((plan_cfg - human_cfg)[:, 0] ** 2).sum()) if match else None,
-        "config_sq_error_el": float(((plan_cfg - human_cfg)[:, 1] ** 2).sum()) if match else None,
-        "config_count": len(human_cfg) if match else 0,
-        "candidate_paths": result.candidate_paths,
-        "collision": result.collision,
+        "config_sq_error_sh": float((err[:, 0] ** 2).sum()) if match else None,
+        "config_sq_error_el": float((err[:, 1] ** 2).sum()) if match else None,
+        "config_count": len(demo.configs) if match else 0,
+        "interaction": demo.interaction,
     }
 
 
-def planned_candidates(ingest_dir, seg_dir, mode: str, participants, models):
-    """(participant, trial, plan, each candidate's s_HLP against the person: the paper's
-    element definition) for every segmented demo of `participants`, planned by `models`
-    with the paper's rule (the candidates do not depend on the selection)."""
+def _selector(selectors_dir, mode: str, fold: int) -> LearnedSelector | None:
+    if selectors_dir is None:
+        return None
+    folder = Path(selectors_dir) / mode / f"fold_{fold}"
+    return LearnedSelector(folder, mode) if (folder / SELECTOR_FILE).exists() else None
+
+
+def evaluate_fold(
+    ingest_dir: str,
+    seg_dir: str,
+    models_dir: str,
+    mode: str,
+    fold: int,
+    participants: list[str],
+    selectors_dir: str | None = None,
+    training: list[str] | None = None,
+    seed: int = 1,
+) -> list[dict]:
+    """Per (trial, method) results of one mode and fold (module docstring). The learned
+    selection needs this fold's selector in `selectors_dir`; the majority baseline the
+    fold's `training` participants; the baselines are scored in the modes that score by the
+    paper's E_n."""
     q = quirks(mode)
-    for p in participants:
-        for demo, row in segmented_demos(ingest_dir, seg_dir, mode, p):
-            scene = demo.inp.scene
-            lengths, config, joints = start_state(demo.inp, row)
-            result = plan(scene, models, lengths, config, joints, q)
-            human = human_of(row, scene)
-            s_hlp = [
-                M.score_elements(human, (e1.kind, e2.kind), (e1.index, e2.index)).s_hlp
-                for e1, e2 in result.candidates
-            ]
-            yield p, demo.trial, result, s_hlp
+    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
+    selector = _selector(selectors_dir, mode, fold)
+    others = majority_choices(ingest_dir, seg_dir, mode, training) if training else {}
+    out = []
+    for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        t0 = time.perf_counter()
+        p = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q)
+        seconds = time.perf_counter() - t0
+        plans: dict[str, tuple[Choices, set, Plan | None]] = {
+            "hlp": (_choices_of(p), set(p.moved), p)
+        }
+        if selector is not None:
+            t0 = time.perf_counter()
+            learned = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q,
+                           selector=selector)  # fmt: skip
+            seconds_learned = time.perf_counter() - t0
+            plans["hlp_learned"] = (_choices_of(learned), set(learned.moved), learned)
+        if q.paper_metric:
+            plans["line"] = (
+                tuple(rw.line_plan(rw.row_model(demo.scene, q))),
+                line_moved(demo),
+                None,
+            )
+            if demo.scene_key in others:
+                vote = majority_plan(demo, others[demo.scene_key])
+                plans["majority"] = (vote, {i for k, i in vote if k == "object"}, None)
+            rng = np.random.default_rng([seed, fold, int(demo.participant[4:]), demo.trial])
+            rand = random_plan(demo, rng)
+            plans["random"] = (rand, {i for k, i in rand if k == "object"}, None)
+            agree = row_agreements(demo, p.candidates)
+            best = p.candidates[int(np.argmax([np.mean(a) if a else 1.0 for a in agree]))]
+            oracle = tuple((e.kind, e.index) for e in best)
+            plans["hlp_oracle"] = (oracle, {i for k, i in oracle if k == "object"}, None)
+            if selector is not None:
+                opts = learned.options
+                agree = element_agreements(demo, opts.rows)
+                if selector.wide:
+                    index = tuple(int(np.argmax(a)) for a in agree)
+                else:
+                    per_path = [
+                        np.mean([agree[r][i] for r, i in enumerate(p)]) if p else 1.0
+                        for p in opts.paper_paths
+                    ]
+                    index = opts.paper_paths[int(np.argmax(per_path))]
+                oracle = tuple((e.kind, e.index) for e in opts.path(index))
+                plans["hlp_oracle_options"] = (
+                    oracle,
+                    {i for k, i in oracle if k == "object"},
+                    None,
+                )
+        for method, (choices, moved, planned) in plans.items():
+            scored = score(demo, choices, moved)
+            row = {
+                "participant": demo.participant,
+                "trial": demo.trial,
+                "mode": mode,
+                "block": demo.block,
+                "fold": fold,
+                "method": method,
+                "rows": len(demo.choices),
+                "human": " > ".join(_label(demo.scene, *c) for c in demo.choices),
+                "plan": " > ".join(_label(demo.scene, *c) for c in choices),
+                **{k: v for k, v in scored.items() if not k.startswith("_")},
+            }
+            if planned is not None:
+                row |= {
+                    "candidate_paths": planned.candidate_paths,
+                    "collision": planned.collision,
+                    "ood_rows": len(planned.ood_rows),
+                    "plan_seconds": seconds_learned if method == "hlp_learned" else seconds,
+                }
+            if demo.human is not None:
+                row |= (
+                    _two_row_columns(demo, planned, q, scored)
+                    if planned
+                    else {
+                        "s_hlp": scored["s_hlp"],
+                        "s_hlp_paper": scored["s_hlp"],
+                        "interaction": demo.interaction,
+                    }
+                )
+            out.append(row)
+    return out
+
+
+def planned_candidates(ingest_dir, seg_dir, mode: str, participants, models):
+    """(demo, plan, per row per element agreement with the person) for every segmented demo
+    of `participants`, planned by `models` with the paper's rule and every element of every
+    row described (`plan.options`: what a selection chooses among)."""
+    q = quirks(mode)
+    for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        p = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q, describe=True)
+        yield demo, p, element_agreements(demo, p.options.rows)

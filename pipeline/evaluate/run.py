@@ -29,9 +29,8 @@ from pipeline import timings as timings_file
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
-from pipeline.evaluate import calibration, generalisation
-from pipeline.evaluate.generalisation import evaluate_general_fold
-from pipeline.evaluate.planning import evaluate_fold
+from pipeline.evaluate import baselines, calibration, generalisation
+from pipeline.evaluate.planning import METHODS, evaluate_fold
 from pipeline.train.splits import fold_participants, read_splits
 
 PAPER = {  # Table I of the paper: mean, std over 5 folds
@@ -207,21 +206,15 @@ def run(
     table_modes = [m for m in modes if not quirks(m).general_layout]
     general = len(table_modes) < len(modes)
     test = [fold_participants(splits, k, "test") for k in range(folds)]
+    training = [fold_participants(splits, k, "train") for k in range(folds)]
     dirs = (str(ingest_dir), str(seg_dir), str(models_dir))
-    rows: list[dict] = []
-    if general:  # the longest tasks first
-        jobs = [(*dirs, k, test[k]) for k in range(folds)]
-        for _, fold_rows in parallel.run_tasks(
-            evaluate_general_fold,
-            jobs,
-            workers=workers,
-            desc="generalise",
-            unit="fold",
-            quiet=quiet,
-        ):
-            rows += fold_rows
     selectors = None if selectors_dir is None else str(selectors_dir)
-    jobs = [(*dirs, m, k, test[k], selectors) for m in table_modes for k in range(folds)]
+    jobs = [  # the general mode's (longest) first
+        (*dirs, m, k, test[k], selectors, training[k])
+        for m in sorted(modes, key=lambda m: not quirks(m).general_layout)
+        for k in range(folds)
+    ]
+    rows: list[dict] = []
     for _, fold_rows in parallel.run_tasks(
         evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
     ):
@@ -246,17 +239,11 @@ def run(
     two_row = df[df["mode"].isin(table_modes)]
     paper_rule = two_row[two_row["method"] == "hlp"]
     if table_modes:
-        report = table1_report(
-            paper_rule,
-            trials,
-            seg_dir,
-            table_modes,
-            folds,
-        )
+        report = table1_report(paper_rule, trials, seg_dir, table_modes, folds)
         for mode in table_modes:
-            learned = two_row[(two_row["mode"] == mode) & (two_row["method"] == "hlp_learned")]
-            if len(learned):
-                report["modes"][mode] |= learned_report(learned, paper_rule, trials, mode, folds)
+            mine = two_row[two_row["mode"] == mode]
+            if (mine["method"] == "hlp_learned").any():
+                report["modes"][mode] |= learned_report(mine, trials, mode, folds)
                 calibrated[mode] = _calibration(dirs, selectors, mode, test, workers, quiet)
     if general:
         demos = tables.read(Path(seg_dir) / "general" / "demos.parquet", schemas.LAYOUT_DEMOS)
@@ -270,7 +257,8 @@ def run(
         write_reports(report, paper_rule, table_modes, reports_dir)
     if general:
         generalisation.write(report["generalisation"], df[df["mode"] == "general"], reports_dir)
-    for mode, (rep, rows) in calibrated.items():  # the modes with selectors (`select.modes`)
+    baselines.write(df, trials, report, reports_dir)
+    for mode, (rep, rows) in calibrated.items():  # the two-row modes with selectors
         _write_calibration(rep, rows, reports_dir, mode)
     return report
 
@@ -302,27 +290,59 @@ def _write_calibration(rep: dict, rows: pd.DataFrame, reports_dir: Path, mode: s
         calibration.plot(rows, tmp)
 
 
-def learned_report(
-    learned: pd.DataFrame, paper_rule: pd.DataFrame, trials: pd.DataFrame, mode: str, folds: int
-) -> dict:
-    """Table I's metrics with the learned selection (the same plans' candidates), by scene
-    kind too, and how often it chose another path than the least-collision rule."""
+def learned_report(mine: pd.DataFrame, trials: pd.DataFrame, mode: str, folds: int) -> dict:
+    """Table I's metrics of every selection and baseline of a two-row mode (the same
+    test trials), by scene kind too, and how often the learned selection chose another path
+    than the least-collision rule."""
     keys = ["fold", "participant", "trial"]
-    both = learned.merge(
-        paper_rule[[*keys, "plan_element1", "plan_element2", "plan_row1", "plan_row2"]],
-        on=keys,
-        suffixes=("", "_rule"),
-    )
-    differs = (
-        (both["plan_row1"] != both["plan_row1_rule"])
-        | (both["plan_row2"] != both["plan_row2_rule"])
-        | (both["plan_element1"] != both["plan_element1_rule"])
-        | (both["plan_element2"] != both["plan_element2_rule"])
-    )
+    rule, learned = mine[mine["method"] == "hlp"], mine[mine["method"] == "hlp_learned"]
+    both = learned.merge(rule[[*keys, "plan"]], on=keys, suffixes=("", "_rule"))
+    methods = {}
+    for method in METHODS:
+        part = mine[mine["method"] == method]
+        if not len(part):
+            continue
+        shared = shared_scene(part, trials)
+        methods[method] = {
+            "trials": len(part),
+            **over_folds(
+                [metric_folds(p) for p in fold_parts(part, mode, folds) if len(p)],
+                ("s_hlp", "i_d", "i_e", "exact"),
+            ),
+            "by_scene_kind": {
+                kind: {
+                    "trials": int(mask.sum()),
+                    **(
+                        over_folds(
+                            [
+                                metric_folds(p)
+                                for p in fold_parts(part[mask], mode, folds)
+                                if len(p)
+                            ],
+                            ("s_hlp", "i_d", "i_e", "exact"),
+                        )
+                        if mask.any()
+                        else {}
+                    ),
+                }
+                for kind, mask in (("shared", shared), ("not_shared", ~shared))
+            },
+        }
     return {
         "learned_selection": over_folds(fold_metrics(learned, mode, folds)),
         "learned_selection_by_scene_kind": by_scene_kind(learned, trials, mode, folds),
-        "learned_selection_changed_share": float(differs.mean()),
+        "learned_selection_changed_share": float((both["plan"] != both["plan_rule"]).mean()),
+        "methods": methods,
+    }
+
+
+def metric_folds(part: pd.DataFrame) -> dict:
+    """The paper-definition metrics of one fold's trials of one method."""
+    return {
+        "s_hlp": float(part["s_hlp"].mean()),
+        "i_d": float(part["i_d"].mean()),
+        "i_e": float(part["i_e"].mean()),
+        "exact": float(part["exact"].mean()),
     }
 
 
@@ -458,37 +478,44 @@ def table1_markdown(report: dict) -> str:
         for kind, r in report["modes"][m]["by_scene_kind"].items():
             cells = [f"{r[k]['mean']:.3f} ± {r[k]['std']:.3f}" if k in r else "–" for k in names]
             lines.append(f"| {m} | {kinds[kind]} | {r['trials']} | " + " | ".join(cells) + " |")
-    learned = [m for m in modes if "learned_selection" in report["modes"][m]]
+    learned = [m for m in modes if "methods" in report["modes"][m]]
     if learned:
         lines += [
             "",
-            "## Selection: the paper's least-collision rule against the learned selector",
+            "## Selection against the strong baselines",
             "",
-            "The same candidate paths; the learned selector (`hlp select`) was trained on "
-            "candidates that learners trained without each inner group of the fold's training "
-            "participants planned for that group. Mean ± std over folds.",
+            "The same test trials, every method scored the same way (the paper's element "
+            "definition): "
+            + "; ".join(f"`{k}`: {v}" for k, v in generalisation.NAMES.items())
+            + ". The learned selector (`hlp select`) was trained on candidates that learners "
+            "trained without each inner group of the fold's training participants planned for "
+            "that group. The majority is scored only on scenes the fold's training participants "
+            "also did (the shared ones). Mean ± std over folds.",
             "",
-            "| mode | selection | s_HLP | I(D_n) | I(E_n) | s_HLP shared scenes | "
-            "s_HLP other scenes | plans changed |",
+            "| mode | method | s_HLP | I(D_n) | I(E_n) | exact moved set | s_HLP shared scenes | "
+            "s_HLP other scenes |",
             "|---|---|---|---|---|---|---|---|",
         ]
         for m in learned:
-            r = report["modes"][m]
-            for name, t, kind, changed in (
-                ("least collision (paper)", r["table1"], r["by_scene_kind"], "–"),
-                (
-                    "learned",
-                    r["learned_selection"],
-                    r["learned_selection_by_scene_kind"],
-                    f"{r['learned_selection_changed_share']:.1%}",
-                ),
-            ):
-                cells = [f"{t[k]['mean']:.3f} ± {t[k]['std']:.3f}" for k in ("s_hlp", "i_d", "i_e")]
+            for method, r in report["modes"][m]["methods"].items():
+                cells = [f"{r[k]['mean']:.3f} ± {r[k]['std']:.3f}" for k in ("s_hlp", "i_d", "i_e")]
+                cells.append(f"{r['exact']['mean']:.3f}")
                 cells += [
-                    f"{kind[k]['s_hlp']['mean']:.3f}" if "s_hlp" in kind[k] else "–"
+                    f"{r['by_scene_kind'][k]['s_hlp']['mean']:.3f}"
+                    if "s_hlp" in r["by_scene_kind"][k]
+                    else "–"
                     for k in ("shared", "not_shared")
                 ]
-                lines.append(f"| {m} | {name} | " + " | ".join(cells) + f" | {changed} |")
+                lines.append(f"| {m} | {method} | " + " | ".join(cells) + " |")
+            changed = report["modes"][m]["learned_selection_changed_share"]
+            lines += ["", f"The learned selection changes {changed:.1%} of the paper rule's plans."]
+        c = report["human_ceiling"]
+        lines += [
+            "",
+            f"Reference: two participants on the same scene agree at s_HLP "
+            f"{c['pairwise_s_hlp']:.3f} (mean pairwise, shared scenes); a majority of the others "
+            f"at {c['majority_vote_s_hlp']:.3f}.",
+        ]
     lines += [
         "",
         "## Participant style",

@@ -30,12 +30,13 @@ from pydantic import (
 
 from pipeline.core import arm
 from pipeline.core import layout as lay
-from pipeline.core import layout_planner as lp
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan
 from pipeline.errors import HlpError
 from pipeline.train.adapter import TrainedModels
+from pipeline.train.selector import FILE as SELECTOR_FILE
+from pipeline.train.selector import LearnedSelector
 
 Number = Annotated[StrictFloat | StrictInt, Field(allow_inf_nan=False)]
 Positive = Annotated[StrictFloat | StrictInt, Field(gt=0, allow_inf_nan=False)]
@@ -203,7 +204,7 @@ def read_scene(path: str | Path) -> tuple[ts.Scene, arm.ArmLengths, np.ndarray, 
     return scene, *_arm(f, scene.start)
 
 
-def _keypoints(p: Plan | lp.LayoutPlan) -> list[dict]:
+def _keypoints(p: Plan) -> list[dict]:
     return [
         {
             "action": s.action,
@@ -226,12 +227,12 @@ def plan_to_dict(p: Plan) -> dict:
             {"kind": e.kind, "index": e.index, "rect_c": e.rect_c.tolist()} for e in p.elements
         ],
         "keypoints": _keypoints(p),
-        "collision": p.collision,
+        "collision": None if math.isnan(p.collision) else p.collision,
         "candidate_paths": p.candidate_paths,
     }
 
 
-def layout_plan_to_dict(scene: lay.Layout, p: lp.LayoutPlan) -> dict:
+def layout_plan_to_dict(scene: lay.Layout, p: Plan) -> dict:
     """The general plan: the found rows, per row the decision and element, the obstacles
     moved, the out-of-distribution flag and rows, the keypoints."""
     rows = [
@@ -259,7 +260,7 @@ def layout_plan_to_dict(scene: lay.Layout, p: lp.LayoutPlan) -> dict:
         "out_of_distribution": bool(p.ood_rows),
         "ood_rows": [int(r) for r in p.ood_rows],
         "keypoints": _keypoints(p),
-        "collision": p.collision,
+        "collision": None if math.isnan(p.collision) else p.collision,
         "candidate_paths": p.candidate_paths,
     }
 
@@ -274,21 +275,27 @@ def _finite(value) -> bool:
     return True
 
 
-def plan_scene_file(path, models_dir, mode: str) -> dict:
-    """The plan of a scene file as a JSON-ready dict (finite numbers only)."""
+def plan_scene_file(path, models_dir, mode: str, selector_dir=None) -> dict:
+    """The plan of a scene file as a JSON-ready dict (finite numbers only); with
+    `selector_dir` (a fold's selector folder) the learned selection's."""
     try:
         q = quirks(mode)
     except ValueError as exc:
         raise HlpError(str(exc)) from None
     models = TrainedModels(models_dir, mode)
+    selector = None
+    if selector_dir is not None:
+        if not (Path(selector_dir) / SELECTOR_FILE).is_file():
+            raise HlpError(f"{selector_dir}: no {SELECTOR_FILE} here; run `hlp select` first")
+        selector = LearnedSelector(selector_dir, mode)
     if q.general_layout:
         scene, lengths, config, joints = read_layout(path)
-        result = layout_plan_to_dict(
-            scene, lp.plan_layout(scene, models, lengths, config, joints, q)
-        )
+        p = plan(scene, models, lengths, config, joints, q, selector=selector)
+        result = layout_plan_to_dict(scene, p)
     else:
         scene, lengths, config, joints = read_scene(path)
-        result = plan_to_dict(plan(scene, models, lengths, config, joints, q))
+        result = plan_to_dict(plan(scene, models, lengths, config, joints, q, selector=selector))
+    result["selection"] = "least collision (paper)" if selector is None else "learned"
     if not _finite(result):
         raise HlpError(f"{path}: the plan holds a non-finite number (a degenerate scene?)")
     return result

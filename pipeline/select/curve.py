@@ -26,7 +26,7 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import evaluate_fold
 from pipeline.params import CurveParams, SelectParams, TrainParams
-from pipeline.select.run import group_candidates
+from pipeline.select.run import group_candidates, write_candidates
 from pipeline.train import selector as S
 from pipeline.train.fold import train_fold
 from pipeline.train.splits import fold_participants, read_splits
@@ -55,13 +55,16 @@ def curve_point(
         models, selectors = Path(tmp) / "models", Path(tmp) / "selectors"
         train_fold(seg_dir, str(models), mode, point, people, train)
         groups = S.inner_groups(people, min(select.inner_groups, size), select.seed, point)
-        rows = []
+        elements, paths = [], []
         for g, held, rest in S.held_out(groups):
-            rows += group_candidates(
+            e, p = group_candidates(
                 ingest_dir, seg_dir, mode, point, g, held, rest, train, select.inner_mc_splits
             )
-        candidates = pd.DataFrame(rows)
-        S.save(candidates, selectors / mode / f"fold_{point}", mode, point, groups, select)
+            elements, paths = elements + e, paths + p
+        folder = selectors / mode / f"fold_{point}"
+        folder.mkdir(parents=True)
+        write_candidates(folder, elements, paths)
+        S.save(folder, mode, point, groups, select)
         trials = pd.DataFrame(
             evaluate_fold(ingest_dir, seg_dir, str(models), mode, point, test, str(selectors))
         )
@@ -76,6 +79,7 @@ def curve_point(
             "training_participants": ",".join(people),
         }
         for method, part in trials.groupby("method")
+        if method in SELECTIONS
     ]
 
 

@@ -3,8 +3,11 @@
 Outputs, under `out` (`selectors/` in dvc.yaml):
     <mode>/fold_<k>/selector.skops, .json   the selector and its card (inner groups,
                                             validation on the training participants)
-    <mode>/fold_<k>/candidates.parquet      its training rows: every candidate path of
-                                            every inner group's plans, features and s_HLP
+    <mode>/fold_<k>/candidates.parquet      its training rows: every element of every row of
+                                            every inner group's plans, features and agreement
+                                            with the person
+    <mode>/fold_<k>/paper_paths.parquet     the paper's candidate paths of those plans, with
+                                            their arm collision
     report.json                             the cards' validation, per mode and fold
 """
 
@@ -37,28 +40,42 @@ def group_candidates(
     rest: list[str],
     train: TrainParams,
     inner_mc_splits: int,
-) -> list[dict]:
-    """Rows of every candidate path HLP plans for `held`'s demos with learners trained on
-    `rest` only."""
+) -> tuple[list[dict], list[dict]]:
+    """(element rows, paper path rows) of every demo of `held`, planned by learners trained
+    on `rest` only: every element of every row, its features and its agreement with the
+    person; and the paper's candidate paths with their arm collision."""
     inner = train.model_copy(update={"mc_splits": inner_mc_splits})
     inner_fold = 1000 + 10 * fold + group  # its own random stream (train.fold.fold_seed)
-    rows = []
+    elements, paths = [], []
     with tempfile.TemporaryDirectory(prefix="hlp-select-") as tmp:
         train_fold(seg_dir, tmp, mode, inner_fold, rest, inner)
         models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode)
-        for p, trial, result, s_hlp in planned_candidates(ingest_dir, seg_dir, mode, held, models):
-            for k, features in enumerate(result.candidate_features):
-                rows.append(
-                    {
-                        "participant": p,
-                        "trial": trial,
-                        "group": group,
-                        "candidate": k,
-                        **dict(zip(S.FEATURES, features, strict=True)),
-                        "s_hlp": s_hlp[k],
-                    }
-                )
-    return rows
+        for demo, p, agreements in planned_candidates(ingest_dir, seg_dir, mode, held, models):
+            key = {"participant": demo.participant, "trial": demo.trial}
+            opts = p.options
+            paper = [set(row) for row in zip(*opts.paper_paths, strict=True)] or []
+            for r, (features, agree) in enumerate(zip(opts.features, agreements, strict=True)):
+                for i, (f, a) in enumerate(zip(features, agree, strict=True)):
+                    elements.append(
+                        {
+                            **key,
+                            "block": demo.block,
+                            "group": group,
+                            "row": r,
+                            "element": i,
+                            "paper": i in paper[r],
+                            **dict(zip(S.FEATURES, f.tolist(), strict=True)),
+                            "agreement": a,
+                        }
+                    )
+            for k, (path, collision) in enumerate(
+                zip(opts.paper_paths, p.path_collisions, strict=True)
+            ):
+                paths += [
+                    {**key, "path": k, "row": r, "element": i, "collision": collision}
+                    for r, i in enumerate(path)
+                ]
+    return elements, paths
 
 
 @claims("select", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))
@@ -98,20 +115,42 @@ def run(
         for k in range(folds)
         for g, held, rest in S.held_out(groups[k])
     ]
-    rows: dict[tuple[str, int], list[dict]] = {}
-    for job, result in parallel.run_tasks(
+    rows: dict[tuple[str, int], tuple[list, list]] = {}
+    for job, (elements, paths) in parallel.run_tasks(
         group_candidates, jobs, workers=params.workers, desc="select", unit="group", quiet=quiet
     ):
-        rows.setdefault((job[2], job[3]), []).extend(result)
+        mine = rows.setdefault((job[2], job[3]), ([], []))
+        mine[0].extend(elements)
+        mine[1].extend(paths)
     report: dict = {"modes": {}}
     with atomic_dir(out_dir, "select") as tmp:
-        for (mode, k), fold_rows in sorted(rows.items()):
-            df = pd.DataFrame(fold_rows).sort_values(["group", "participant", "trial", "candidate"])
-            df = df.reset_index(drop=True)
+        fits = []
+        for (mode, k), (elements, paths) in sorted(rows.items()):
             folder = tmp / mode / f"fold_{k}"
             folder.mkdir(parents=True)
-            df.to_parquet(folder / "candidates.parquet", index=False)
-            card = S.save(df, folder, mode, k, groups[k], params)
-            report["modes"].setdefault(mode, {})[f"fold_{k}"] = card["validation"]
+            write_candidates(folder, elements, paths)
+            fits.append((str(folder), mode, k, groups[k], params))
+        for job, card in parallel.run_tasks(
+            fit_selector, fits, workers=params.workers, desc="selectors", unit="fold", quiet=quiet
+        ):
+            report["modes"].setdefault(job[1], {})[f"fold_{job[2]}"] = card["validation"]
+        report["modes"] = {m: dict(sorted(f.items())) for m, f in sorted(report["modes"].items())}
         (tmp / "report.json").write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
     return report
+
+
+def write_candidates(folder: Path, elements: list[dict], paths: list[dict]) -> None:
+    """A fold's training rows, sorted: `S.ELEMENTS` and `S.PAPER_PATHS`."""
+    order = ["participant", "trial", "row", "element"]
+    pd.DataFrame(elements).sort_values(order).reset_index(drop=True).to_parquet(
+        folder / S.ELEMENTS, index=False
+    )
+    columns = ["participant", "trial", "path", "row", "element", "collision"]
+    pd.DataFrame(paths, columns=columns).sort_values([*order[:2], "path", "row"]).to_parquet(
+        folder / S.PAPER_PATHS, index=False
+    )
+
+
+def fit_selector(folder: str, mode: str, fold: int, groups, params: SelectParams) -> dict:
+    """Choose, fit and save one fold's selector from its training rows; its card."""
+    return S.save(Path(folder), mode, fold, groups, params)

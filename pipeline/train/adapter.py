@@ -101,13 +101,30 @@ class TrainedModels:
         return self._binary("path", features)
 
     def direction(self, free, hand_dir, target_dir) -> str:
-        x = np.hstack([free, L.one_hot([hand_dir])[0], L.one_hot([target_dir])[0]])
-        key = x.tobytes()  # an obstacle is asked again by every candidate path through it
-        if key not in self._directions:
+        return self.direction_batch([(free, hand_dir, target_dir)])[0]
+
+    def direction_batch(self, queries) -> list[str]:
+        """Cd's block of every (free, hand_dir, target_dir), new ones in one call (libsvm
+        predicts each row on its own: the same answers as one row at a time). An obstacle
+        is asked again by every candidate path through it: answers are kept."""
+        x = np.array([np.hstack([f, L.one_hot([h])[0], L.one_hot([t])[0]]) for f, h, t in queries])
+        keys = [row.tobytes() for row in x]
+        new = [k for k in dict.fromkeys(keys) if k not in self._directions]
+        if new:
+            rows = x[[keys.index(k) for k in new]]
             with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
-                self._directions[key] = str(self._m["direction"].predict(x[None, :])[0])
-        return self._directions[key]
+                answers = self._m["direction"].predict(rows)
+            self._directions.update(zip(new, (str(a) for a in answers), strict=True))
+        return [self._directions[k] for k in keys]
 
     def arm(self, config, dist, direction) -> np.ndarray:
-        x = np.hstack([config, dist, L.one_hot([direction])[0]])[None, :]
-        return np.array([self._m["arm_sh"].predict(x)[0], self._m["arm_el"].predict(x)[0]])
+        return self.arm_batch(np.atleast_2d(config), np.atleast_2d(dist), [direction])[0]
+
+    def arm_batch(self, configs, dists, directions) -> np.ndarray:
+        """Ra's next (theta_sh, theta_el) of k segments: (k, 2). Each row is predicted on its
+        own (the GP's one-row path): a batched matrix product rounds differently in the last
+        bits, and the arm collision's line sampling is discontinuous at rectangle edges, so
+        it would change the paper rule's choices (the reference mode must not move)."""
+        x = np.hstack([configs, dists, L.one_hot(directions)])
+        sh, el = self._m["arm_sh"], self._m["arm_el"]
+        return np.array([[sh.predict(r)[0], el.predict(r)[0]] for r in x[:, None, :]])
