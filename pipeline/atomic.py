@@ -8,8 +8,9 @@
 - `atomic_dir(out, stage)`: yield a fresh temporary sibling that replaces `out` when the
   block succeeds (manifest included). `atomic_file(path)`: the same for one file.
 
-A killed run leaves only `.NAME.tmp-PID` / `.NAME.old-PID` siblings, never an output that
-looks complete; the next run removes those whose process is gone.
+An output named through a symlink is written behind the link (the link stays, its target
+is replaced). A killed run leaves only `.NAME.tmp-PID` / `.NAME.old-PID` siblings, never
+an output that looks complete; the next run removes those whose process is gone.
 """
 
 from __future__ import annotations
@@ -164,11 +165,16 @@ def claims(stage: str, out: str, inputs: tuple[str, ...] = ()):
     return wrap
 
 
+def _behind_link(path: Path) -> Path:
+    """`path`, or the target of the symlink(s) it names (the output goes behind the link)."""
+    return path.resolve() if path.is_symlink() else path
+
+
 @contextlib.contextmanager
 def atomic_dir(path: str | Path, stage: str | None = None) -> Iterator[Path]:
     """Yield a fresh temporary directory that replaces `path` when the block succeeds; with
     `stage`, it carries the manifest that marks it as that stage's output."""
-    path = Path(path)
+    path = _behind_link(Path(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -190,7 +196,7 @@ def atomic_dir(path: str | Path, stage: str | None = None) -> Iterator[Path]:
 @contextlib.contextmanager
 def atomic_file(path: str | Path) -> Iterator[Path]:
     """Yield a temporary file path that replaces `path` when the block succeeds."""
-    path = Path(path)
+    path = _behind_link(Path(path))
     if path.is_dir():
         raise OutputError(f"{path} is a folder; expected a file path")
     path.parent.mkdir(parents=True, exist_ok=True)

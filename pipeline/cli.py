@@ -2,14 +2,17 @@
 
 A user's mistake (a bad argument, params key, input file or output folder) ends with one
 line naming what is wrong and exit status 2; Ctrl-C with 130, SIGTERM with 143, the stage's
-worker processes stopped first.
+worker processes stopped first; a full disk or a file-size limit with one line and 1 (the
+previous output intact); a closed stdout quietly with 141.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import functools
 import json
+import os
 import signal
 import sys
 import time
@@ -250,6 +253,26 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from pipeline.check import check
+
+    rows = check(args.against, args.tolerance, Path(args.repo))
+    differ = [r for r in rows if not r["holds"]]
+    for r in differ if not args.all else rows:
+        diff = f"{r['diff']:.4g}" if isinstance(r["diff"], float) else (r["diff"] or "")
+        state = "ok" if r["holds"] else "DIFFERS"
+        print(f"{state:7} {r['file']}: {r['key']}: committed {r['committed']}, "
+              f"reproduced {r['reproduced']} {diff}")  # fmt: skip
+    print(
+        f"check: {len(rows) - len(differ)} of {len(rows)} headline numbers within "
+        f"{args.tolerance} of {args.against}" + (f"; {len(differ)} differ" if differ else ""),
+        file=sys.stderr,
+    )
+    return 1 if differ else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hlp", description="Human-like planning pipeline (Hasan et al., ICRA 2020)."
@@ -365,6 +388,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_plan)
 
+    p = sub.add_parser("check", help="this run's headline numbers against the committed ones")
+    p.add_argument("--against", default="HEAD", help="a git revision, or a folder holding reports/")
+    p.add_argument(
+        "--tolerance", type=float, default=0.001, help="absolute, for non-integer numbers"
+    )
+    p.add_argument("--repo", default=".", help="the checkout whose reports are compared")
+    p.add_argument(
+        "--all", action="store_true", help="print every number, not only those that differ"
+    )
+    p.set_defaults(func=_check)
+
     p = sub.add_parser("view", help="open (or --save) a rerun recording of one segmented demo")
     p.add_argument("participant", help="e.g. sub_01")
     p.add_argument("trial", help="e.g. 25 or T025")
@@ -391,6 +425,44 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_folder(args.reports, "--reports")
 
 
+# Per command, the options that name an input folder and the stage whose output it must be
+# (None: any non-empty folder, e.g. one fold's models).
+_INPUTS = {
+    "segment": (("inp", "--in", "ingest"),),
+    "train": (("inp", "--in", "segment"),),
+    "select": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
+               ("models", "--models", "train")),
+    "curve": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
+              ("models", "--models", "train")),
+    "evaluate": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
+                 ("models", "--models", "train"), ("selectors", "--selectors", "select")),
+    "plan": (("models", "--models", None), ("selector", "--selector", None)),
+    "view": (("inp", "--in", "ingest"),),
+}  # fmt: skip
+
+
+def _check_inputs(args: argparse.Namespace) -> None:
+    """Every input folder named (or defaulted) exists, is not empty, and is the output of
+    the stage that makes it."""
+    from pipeline.inputs import input_folder
+
+    for attr, option, stage in _INPUTS.get(args.command, ()):
+        value = getattr(args, attr, None)
+        if value is not None:
+            input_folder(value, option, stage)
+
+
+_FULL = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)  # a full disk, a file-size or quota limit
+
+
+def _limit(exc: OSError) -> int | None:
+    """The errno of a full disk or a size limit (Python's, or in pyarrow's message)."""
+    if exc.errno in _FULL:
+        return exc.errno
+    text = str(exc)
+    return next((e for e in _FULL if f"errno {e}]" in text or os.strerror(e) in text), None)
+
+
 def _terminate(signum, frame):
     raise SystemExit(128 + signum)
 
@@ -400,6 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)  # SystemExit unwinds the pools
     try:
+        _check_inputs(args)
         _check_outputs(args)
         return args.func(args)
     except HlpError as exc:
@@ -408,6 +481,21 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"hlp {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `hlp plan ... | head`: the reader has gone; end quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
+    except OSError as exc:
+        code = _limit(exc)
+        if code is None:
+            raise
+        where = f" writing {exc.filename}" if exc.filename else ""
+        print(
+            f"hlp {args.command}: {os.strerror(code).lower()}{where}; "
+            "the previous output is intact",
+            file=sys.stderr,
+        )
+        return 1
     except SystemExit as exc:
         if exc.code == 128 + signal.SIGTERM:
             print(f"hlp {args.command}: terminated", file=sys.stderr)

@@ -48,10 +48,13 @@ def progress(total: int, desc: str, quiet: bool, unit: str = "it") -> tqdm:
 
 def _worker_init() -> None:
     """A pool worker dies with the stage that started it, even by SIGKILL (Linux's
-    PR_SET_PDEATHSIG), and uses one BLAS / OpenMP thread (workers share the cores)."""
+    PR_SET_PDEATHSIG), leaves Ctrl-C to the stage (which stops it: one message, not one
+    traceback per worker), and uses one BLAS / OpenMP thread (workers share the cores)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         import ctypes
-        import signal
 
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG

@@ -8,6 +8,7 @@ what was found. A params file that does not exist is an error, never silent defa
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
@@ -171,10 +172,12 @@ class SelectParams(_Section):
     """
 
     section: ClassVar[str] = "select"
-    modes: tuple[Mode, ...] = ("corrected", "general")
+    modes: Annotated[tuple[Mode, ...], Field(min_length=1)] = ("corrected", "general")
     inner_groups: Annotated[StrictInt, Field(ge=2, le=50)] = 3
     inner_mc_splits: Count = 1
-    alphas: tuple[Annotated[StrictFloat | StrictInt, Field(gt=0)], ...] = (1.0, 100.0)
+    alphas: Annotated[
+        tuple[Annotated[StrictFloat | StrictInt, Field(gt=0)], ...], Field(min_length=1)
+    ] = (1.0, 100.0)
     seed: NonNegative = 1
     workers: Workers = 2
 
@@ -267,28 +270,84 @@ class DataParams(_Section):
         return [self.source] if isinstance(self.source, str) else list(self.source)
 
 
+SECTIONS = ("data", "ingest", "segment", "train", "select", "curve", "deploy")
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A safe YAML loader that refuses a key given twice in one mapping."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    seen: dict[Any, int] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        line = key_node.start_mark.line + 1
+        if key in seen:
+            raise ParamsError(
+                f"{loader.name}:{line}: key '{key}' given twice (first at line {seen[key]}); "
+                "give each key once"
+            )
+        seen[key] = line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def parse_yaml(text: str, name: str) -> Any:
+    """YAML from `text` (named `name` in messages); a duplicate key or a syntax error is one
+    ParamsError line naming the file, the line and the problem."""
+    loader = _UniqueKeyLoader(text)
+    loader.name = name
+    try:
+        return loader.get_single_data()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"{name}:{mark.line + 1}" if mark else name
+        raise ParamsError(f"{where}: not valid YAML: {exc.problem or exc.context}") from None
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"{name}: not valid YAML: {exc}") from None
+    finally:
+        loader.dispose()
+
+
+@functools.lru_cache(maxsize=32)
+def _load_file(path: Path, mtime_ns: int, size: int) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParamsError(f"params file {path} cannot be read: {exc}") from None
+    data = parse_yaml(text, str(path))
+    if data is None:
+        raise ParamsError(f"{path}: the params file is empty; expected sections {list(SECTIONS)}")
+    if not isinstance(data, dict):
+        raise ParamsError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    unknown = sorted(str(k) for k in data if k not in SECTIONS)
+    if unknown:
+        raise ParamsError(f"{path}: unknown section(s) {unknown}; valid: {list(SECTIONS)}")
+    for name, value in data.items():
+        if value is not None and not isinstance(value, dict):
+            raise ParamsError(
+                f"{path}: section '{name}' must be a mapping of keys, got {type(value).__name__}"
+            )
+    return data
+
+
 def load_section(path: str | Path, section: str) -> dict[str, Any]:
     """Read one section of a params.yaml file ({} when the file has no such section);
-    ParamsError when the file does not exist or is not a YAML mapping of sections."""
+    ParamsError when the file does not exist, is empty, is not valid YAML, gives a key
+    twice or names a section that does not exist."""
     path = Path(path)
     if path.is_dir():
         raise ParamsError(f"params file {path} is a directory, expected a YAML file")
     try:
-        text = path.read_text(encoding="utf-8")
+        stat = path.stat()
     except FileNotFoundError:
         raise ParamsError(f"params file {path} does not exist (give --params FILE)") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
         raise ParamsError(f"params file {path} cannot be read: {exc}") from None
-    try:
-        data = yaml.safe_load(text) or {}
-    except yaml.YAMLError as exc:
-        raise ParamsError(f"{path}: not valid YAML ({exc})") from None
-    if not isinstance(data, dict):
-        raise ParamsError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
-    value = data.get(section) or {}
-    if not isinstance(value, dict):
-        raise ParamsError(f"{path}: section '{section}' must be a mapping")
-    return value
+    data = _load_file(path.resolve(), stat.st_mtime_ns, stat.st_size)
+    return dict(data.get(section) or {})
 
 
 def read(cls: type[_Section], path: str | Path, overrides: dict[str, Any] | None = None):

@@ -16,6 +16,21 @@ SAMPLE_ZIP = DATASET_DIR / "hlp-vr-sample.zip"
 FULL_ZIP = DATASET_DIR / "hlp-vr-dataset-T001-T099.zip"
 
 
+ARCHIVES = (SAMPLE_ZIP, FULL_ZIP, DATASET_DIR / "hlp-vr-unstructured-part.zip")
+
+
+def pytest_sessionstart(session):
+    """The suite tests real data: without it, fail loudly rather than pass on skips
+    (HLP_ALLOW_MISSING_DATASET=1 runs what can run, the rest skipped)."""
+    missing = [str(p) for p in ARCHIVES if not p.exists()]
+    if missing and os.environ.get("HLP_ALLOW_MISSING_DATASET") != "1":
+        pytest.exit(
+            f"the dataset is missing ({', '.join(missing)}): put it in {DATASET_DIR} or set "
+            "HLP_DATASET to its folder (HLP_ALLOW_MISSING_DATASET=1 skips what needs it)",
+            returncode=4,
+        )
+
+
 def _need(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"dataset file {path} is absent (set HLP_DATASET to the folder holding it)")

@@ -137,6 +137,8 @@ def _damaged(tmp_path, fold, name, how):
     elif how == "swap":  # a file holding another learner (and its card)
         for ext in (".skops", ".json"):
             shutil.copy(fold / f"object{ext}", bad / f"gap{ext}")
+    elif how == "swap_file":  # another learner's file under this learner's card
+        shutil.copy(fold / "object.skops", target)
     elif how == "nocard":
         target.with_suffix(".json").unlink()
     return bad
@@ -145,8 +147,9 @@ def _damaged(tmp_path, fold, name, how):
 @pytest.mark.parametrize(
     "name, how, words",
     [
-        ("gap.skops", "truncate", "not a readable skops model file"),
-        ("path.skops", "text", "not a readable skops model file"),
+        ("gap.skops", "truncate", "not those its card gap.json was written for"),
+        ("path.skops", "text", "not those its card path.json was written for"),
+        ("gap.skops", "swap_file", "not those its card gap.json was written for"),
         ("gap.skops", "swap", "holds the 'object' learner, expected 'gap'"),
         ("direction.skops", "nocard", "model card"),
     ],

@@ -159,6 +159,9 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     splits = pd.read_parquet(sample_models / "splits.parquet")
     test = set(splits[(splits["fold"] == 0) & (splits["role"] == "test")]["participant"])
     assert training and not training & test  # no test participant in its data
+    # provenance: the file's hash, the candidate tables it was fitted on
+    assert card["sha256"] == S.store.sha256(out / "corrected" / "fold_0" / S.FILE)
+    assert set(card["inputs"]) == {S.ELEMENTS, S.PAPER_PATHS} and card["fold"] == 0
     v = report["modes"]["corrected"]["fold_0"]
     assert v["trials"] > 0 and 0 <= v["s_hlp_chosen"] <= v["s_hlp_oracle_every_path"] <= 1
     assert card["choice"]["name"] in v["s_hlp_by_option"]

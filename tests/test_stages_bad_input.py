@@ -123,7 +123,7 @@ def test_evaluate_with_a_damaged_model(
     target = models / "corrected" / "fold_1" / "object.skops"
     target.write_bytes(target.read_bytes()[:100])
     args = _evaluate(sample_ingest, sample_segment, models, tmp_path)
-    _refused(capsys, args, "object.skops", "not a readable skops model file")
+    _refused(capsys, args, "object.skops", "not those its card")
     assert not (tmp_path / "evaluated").exists()
 
 

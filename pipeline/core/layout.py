@@ -29,6 +29,7 @@ import numpy as np
 
 from pipeline.core import geometry as g
 from pipeline.core import taskspace as ts
+from pipeline.core.exact import dot2
 
 ROW_BAND = 0.05  # m: obstacles whose depths differ by less than this may share a row
 VR_START = np.array([0.0, -0.25])  # the canonical frame's start (the VR trials')
@@ -47,7 +48,7 @@ class Reach:
     def to_reach(self, xy: np.ndarray) -> np.ndarray:
         """World points (..., 2) -> (u, v) (..., 2)."""
         d = np.asarray(xy, float) - self.start
-        return np.stack([d @ self.u, d @ self.v], axis=-1)
+        return np.stack([dot2(d, self.u), dot2(d, self.v)], axis=-1)
 
     def to_world(self, uv: np.ndarray) -> np.ndarray:
         uv = np.asarray(uv, float)

@@ -12,12 +12,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 from importlib import metadata
 from pathlib import Path
 
 import mujoco
 
 import pipeline
+from pipeline import schemas
 
 # Source that a run's result depends on (relative to the package): the simulation for every
 # method, and the planner and the models' adapter for HLP.
@@ -69,6 +71,21 @@ def key(scene: dict, method: str, settings: dict, models: str | None, code: str)
     return _digest(blob.encode())[:32]
 
 
+RECORD = {"row": dict, "points": list, "steps": list, "waypoints": list, "labels": list,
+          "cost_history": list}  # fmt: skip
+
+
+def _shape_problem(record) -> str | None:
+    """What is wrong with a cache record's shape, or None."""
+    if not isinstance(record, dict):
+        return f"a {type(record).__name__}, not an object"
+    for name, kind in RECORD.items():
+        if not isinstance(record.get(name), kind):
+            return f"'{name}' missing or not a {kind.__name__}"
+    missing = [f for f in schemas.DEPLOY_RESULTS.names if f not in record["row"]]
+    return f"its row lacks {missing}" if missing else None
+
+
 class ResultCache:
     """A folder of `<scene>_<method>_<key>.json` records."""
 
@@ -79,11 +96,24 @@ class ResultCache:
         return self.folder / f"{scene}_{method}_{k}.json"
 
     def get(self, scene: str, method: str, k: str) -> dict | None:
+        """The record, or None when it is absent; a damaged record (not JSON, or not the
+        shape `run_task` writes) is removed, with a warning naming it, to be run again."""
         path = self._path(scene, method, k)
         try:
-            return json.loads(path.read_text())
-        except (FileNotFoundError, json.JSONDecodeError):
-            return None  # absent, or a partial write of a killed run: recompute
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            return self._damaged(path, f"not readable JSON: {exc}")
+        problem = _shape_problem(record)
+        return record if problem is None else self._damaged(path, problem)
+
+    @staticmethod
+    def _damaged(path: Path, problem: str) -> None:
+        print(f"deploy: cache record {path} is damaged ({problem}); running it again",
+              file=sys.stderr)  # fmt: skip
+        path.unlink(missing_ok=True)
+        return None
 
     def put(self, scene: str, method: str, k: str, record: dict) -> None:
         """Write atomically (a temporary file, then rename)."""

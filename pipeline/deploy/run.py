@@ -22,8 +22,9 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.deploy import cache, power, report, world
 from pipeline.deploy.scenes import RobotScene, make_scene
 from pipeline.deploy.tasks import Task, run_task
-from pipeline.errors import HlpError
 from pipeline.params import CONDITIONS, DeployParams
+from pipeline.provenance import footer, stamped
+from pipeline.train.adapter import TrainedModels
 
 SETTINGS = ("mode", "samples", "iterations", "noise", "patience", "time_limit", "update")
 DEFINITIONS = {
@@ -40,10 +41,11 @@ DEFINITIONS = {
 }
 
 
-def _models(folder: Path) -> dict:
-    """The fold's model files as bytes, sent to every worker once, and their fingerprint."""
-    if not folder.is_dir():
-        raise HlpError(f"models folder {folder} does not exist; run `hlp train` first")
+def _models(folder: Path, mode: str, fold: int) -> dict:
+    """The fold's model files as bytes, sent to every worker once, and their fingerprint;
+    their cards checked here first (a damaged or misplaced fold is one line, not a worker's
+    traceback)."""
+    TrainedModels(folder, mode, fold)
     files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     return {"files": files, "fingerprint": cache.folder_fingerprint(folder)}
 
@@ -59,7 +61,7 @@ def sweep(
     counts of cached and run tasks)."""
     store = cache.ResultCache(cache_dir)
     store.sweep_temporaries()
-    models = _models(models_dir) if "hlp" in params.methods else None
+    models = _models(models_dir, params.mode, params.fold) if "hlp" in params.methods else None
     code = {m: cache.code_fingerprint(m) for m in params.methods}
     settings = {k: getattr(params, k) for k in SETTINGS}
     records, todo = {}, []
@@ -196,7 +198,7 @@ def run(
         )
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "robot.json") as tmp:
-        tmp.write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
+        tmp.write_text(json.dumps(stamped(result), indent=2, allow_nan=False) + "\n")
     headline = {  # strict success, the headline, per condition and method
         c: {m: round(r["strict_success_rate"], 4) for m, r in methods.items()}
         for c, methods in table.items()
@@ -205,7 +207,7 @@ def run(
         tmp.write_text(json.dumps(headline, indent=1, allow_nan=False) + "\n")
     timings.write(reports_dir, "deploy", {**counts, "seconds": seconds})
     with atomic_file(reports_dir / "robot.md") as tmp:
-        tmp.write_text(report.markdown(result))
+        tmp.write_text(report.markdown(result) + footer())
     with atomic_file(reports_dir / "robot_success.png") as tmp:
         report.plot(result, tmp)
     if rrd:

@@ -47,10 +47,10 @@ def _models(blob: dict[str, bytes], fingerprint: str, mode: str):
     if fingerprint not in _MODELS:
         from pipeline.train.adapter import TrainedModels
 
-        folder = Path(tempfile.mkdtemp(prefix="hlp-models-"))
-        for name, data in blob.items():
-            (folder / name).write_bytes(data)
-        _MODELS[fingerprint] = TrainedModels(folder, mode)
+        with tempfile.TemporaryDirectory(prefix="hlp-models-") as tmp:
+            for name, data in blob.items():
+                (Path(tmp) / name).write_bytes(data)
+            _MODELS[fingerprint] = TrainedModels(tmp, mode)  # loaded whole: the files can go
     return _MODELS[fingerprint]
 
 

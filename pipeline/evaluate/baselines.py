@@ -21,6 +21,7 @@ from pipeline.atomic import atomic_file
 from pipeline.core.modes import quirks
 from pipeline.evaluate.generalisation import NAMES
 from pipeline.evaluate.planning import METHODS
+from pipeline.provenance import footer, stamped
 
 Z95 = 1.96
 
@@ -84,9 +85,10 @@ def write(df: pd.DataFrame, trials: pd.DataFrame, report: dict, reports_dir: Pat
         ).to_csv(tmp, index=False)
     with atomic_file(reports_dir / "baselines.json") as tmp:
         rows = json.loads(table.to_json(orient="records"))
-        tmp.write_text(json.dumps({"human_pairwise_s_hlp": human, "rows": rows}, indent=1) + "\n")
+        report = stamped({"human_pairwise_s_hlp": human, "rows": rows})
+        tmp.write_text(json.dumps(report, indent=1) + "\n")
     with atomic_file(reports_dir / "baselines.md") as tmp:
-        tmp.write_text(markdown(table, human))
+        tmp.write_text(markdown(table, human) + footer())
     _plot(table, human, reports_dir / "baselines.png")
 
 

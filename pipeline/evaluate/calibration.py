@@ -40,8 +40,10 @@ def candidates(
     """Every candidate path of every demo of `participants`, planned by the fold's models
     (`planning.planned_candidates`): its learned-selector score, the obstacles it moves and
     its s_HLP against the person."""
-    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
-    selector = LearnedSelector(Path(selectors_dir) / mode / f"fold_{fold}", mode)
+    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode, fold, participants)
+    selector = LearnedSelector(
+        Path(selectors_dir) / mode / f"fold_{fold}", mode, fold, participants
+    )
     q = quirks(mode)
     rows = []
     for demo in test_demos(ingest_dir, seg_dir, mode, participants):

@@ -20,6 +20,7 @@ from pipeline import timings as timings_file
 from pipeline.atomic import atomic_file
 from pipeline.dataset import BLOCK_NAMES
 from pipeline.evaluate.planning import METHODS
+from pipeline.provenance import footer, stamped
 
 MODE = "general"
 
@@ -134,7 +135,7 @@ def write(report: dict, df, reports_dir: Path) -> None:
     """generalisation.json/.md, its compact metrics and its plot."""
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "generalisation.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+        tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
     headline = {  # `dvc metrics show`: a few numbers per block
         block: {
             f"{method}_s_hlp": round(entry["methods"][method]["s_hlp"], 3)
@@ -146,7 +147,7 @@ def write(report: dict, df, reports_dir: Path) -> None:
     with atomic_file(reports_dir / "generalisation_metrics.json") as tmp:
         tmp.write_text(json.dumps(headline, indent=1) + "\n")
     with atomic_file(reports_dir / "generalisation.md") as tmp:
-        tmp.write_text(markdown(report))
+        tmp.write_text(markdown(report) + footer())
     _plot(report, reports_dir / "generalisation.png")
     hlp = df[df["method"] == "hlp"]
     timings_file.write(  # not a tracked report: a rerun must not change those

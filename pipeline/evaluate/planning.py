@@ -38,9 +38,9 @@ from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan
 from pipeline.dataset import BLOCK_NAMES
 from pipeline.demos import demo_trials, participant_layout_demos
+from pipeline.inputs import selected_modes
 from pipeline.segmented import human_of, segmented_demos, start_state
 from pipeline.train.adapter import TrainedModels
-from pipeline.train.selector import FILE as SELECTOR_FILE
 from pipeline.train.selector import LearnedSelector
 
 BASELINES = ("line", "majority", "random")
@@ -305,11 +305,11 @@ def _two_row_columns(demo: TestDemo, p: Plan, q, scored: dict) -> dict:
     }
 
 
-def _selector(selectors_dir, mode: str, fold: int) -> LearnedSelector | None:
-    if selectors_dir is None:
+def _selector(selectors_dir, mode: str, fold: int, unseen: list[str]) -> LearnedSelector | None:
+    """The fold's selector, if the select stage made one for `mode` (select.modes)."""
+    if selectors_dir is None or mode not in selected_modes(selectors_dir):
         return None
-    folder = Path(selectors_dir) / mode / f"fold_{fold}"
-    return LearnedSelector(folder, mode) if (folder / SELECTOR_FILE).exists() else None
+    return LearnedSelector(Path(selectors_dir) / mode / f"fold_{fold}", mode, fold, unseen)
 
 
 def evaluate_fold(
@@ -328,8 +328,8 @@ def evaluate_fold(
     fold's `training` participants; the baselines are scored in the modes that score by the
     paper's E_n."""
     q = quirks(mode)
-    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode)
-    selector = _selector(selectors_dir, mode, fold)
+    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode, fold, participants)
+    selector = _selector(selectors_dir, mode, fold, participants)
     others = majority_choices(ingest_dir, seg_dir, mode, training) if training else {}
     out = []
     for demo in test_demos(ingest_dir, seg_dir, mode, participants):

@@ -31,6 +31,7 @@ from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.evaluate.planning import METHODS, evaluate_fold
+from pipeline.provenance import footer, stamped
 from pipeline.train.splits import fold_participants, read_splits
 
 PAPER = {  # Table I of the paper: mean, std over 5 folds
@@ -280,9 +281,9 @@ def _write_calibration(rep: dict, rows: pd.DataFrame, reports_dir: Path, mode: s
     """reports/calibration_<mode>.json/.md, the curve's plot data (.csv) and plot (.png)."""
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / f"calibration_{mode}.json") as tmp:
-        tmp.write_text(json.dumps(rep, indent=2, allow_nan=False) + "\n")
+        tmp.write_text(json.dumps(stamped(rep), indent=2, allow_nan=False) + "\n")
     with atomic_file(reports_dir / f"calibration_{mode}.md") as tmp:
-        tmp.write_text(calibration.markdown(rep))
+        tmp.write_text(calibration.markdown(rep) + footer())
     with atomic_file(reports_dir / f"calibration_{mode}.csv") as tmp:
         curve = rows.groupby("k")["s_hlp"].mean() if len(rows) else pd.Series(name="s_hlp")
         curve.round(6).rename_axis("k").reset_index().to_csv(tmp, index=False)
@@ -401,7 +402,7 @@ def write_reports(report: dict, df: pd.DataFrame, modes, reports_dir: Path) -> N
         with atomic_file(reports_dir / f"confusion_{mode}.csv") as tmp:
             conf.to_csv(tmp, index=False)
     with atomic_file(reports_dir / "table1.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+        tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
     headline = {
         m: {k: round(v["mean"], 4) for k, v in r["table1"].items()}
         for m, r in report["modes"].items()
@@ -415,7 +416,7 @@ def write_reports(report: dict, df: pd.DataFrame, modes, reports_dir: Path) -> N
     }
     timings_file.write(reports_dir, "evaluate", timings)
     with atomic_file(reports_dir / "table1.md") as tmp:
-        tmp.write_text(table1_markdown(report))
+        tmp.write_text(table1_markdown(report) + footer())
     _plots(df, modes, reports_dir)
 
 

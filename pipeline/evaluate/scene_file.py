@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Annotated
 
@@ -136,6 +137,41 @@ def _message(exc: ValidationError) -> str:
     return "; ".join(problems) + hint
 
 
+class _DuplicateKey(ValueError):
+    def __init__(self, key: str):
+        super().__init__(key)
+        self.key = key
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object, refused (_DuplicateKey) when it gives a key twice."""
+    seen: dict = {}
+    for key, value in pairs:
+        if key in seen:
+            raise _DuplicateKey(key)
+        seen[key] = value
+    return seen
+
+
+def _duplicate_line(text: str, key: str) -> int:
+    """The line where `key` is given a second time within one JSON object (0 if not found)."""
+    objects: list[set[str]] = []
+    token = re.compile(r'"(?:[^"\\]|\\.)*"\s*:?|[{}]')
+    for m in token.finditer(text):
+        t = m.group()
+        if t == "{":
+            objects.append(set())
+        elif t == "}":
+            if objects:
+                objects.pop()
+        elif t.endswith(":") and objects:
+            name = json.loads(t[:-1].rstrip())
+            if name == key and name in objects[-1]:
+                return text.count("\n", 0, m.start()) + 1
+            objects[-1].add(name)
+    return 0
+
+
 def load_scene_file(path: str | Path) -> SceneFile:
     """The validated contents of a scene file; HlpError naming the file and field."""
     path = Path(path)
@@ -150,9 +186,14 @@ def load_scene_file(path: str | Path) -> SceneFile:
     except OSError as exc:
         raise HlpError(f"{path}: cannot be read ({exc.strerror})") from None
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as exc:
         raise HlpError(f"{path}: not JSON ({exc})") from None
+    except _DuplicateKey as exc:
+        line = _duplicate_line(text, exc.key)
+        raise HlpError(
+            f"{path}:{line}: key '{exc.key}' given twice in one object; give each key once"
+        ) from None
     except ValueError as exc:
         raise HlpError(f"{path}: {exc}") from None
     if not isinstance(data, dict):

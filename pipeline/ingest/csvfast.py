@@ -36,9 +36,19 @@ class CsvFile:
     n_rows: int
 
 
+_BOM = b"\xef\xbb\xbf"
+
+
 def split_csv(member: str, raw: bytes) -> CsvFile:
-    """Split a raw CSV file; raise TrialFault if it is empty or has no header line."""
+    """Split a raw CSV file; raise TrialFault if it is empty or has no header line.
+
+    Harmless formatting is read, not refused: Windows line endings, a UTF-8 byte-order
+    mark, blank lines before the header, blank (or whitespace-only) lines after the data
+    or between rows, a missing final line ending."""
     raw = raw.replace(b"\r", b"")
+    if raw.startswith(_BOM):
+        raw = raw[len(_BOM) :]
+    raw = raw.lstrip(b" \t\n")
     if not raw.strip():
         raise TrialFault("bad_csv", f"{member}: empty file")
     nl = raw.find(b"\n")
@@ -47,6 +57,9 @@ def split_csv(member: str, raw: bytes) -> CsvFile:
     body = raw[nl + 1 :]
     if body and not body.endswith(b"\n"):
         body += b"\n"
+    last = body[-64:].rsplit(b"\n", 2)[-2] if body else b"x"
+    if b"\n\n" in body or body.startswith(b"\n") or not last.strip():
+        body = b"".join(line + b"\n" for line in body.split(b"\n") if line.strip())
     return CsvFile(member, raw[:nl].decode("utf-8", "replace"), body, body.count(b"\n"))
 
 

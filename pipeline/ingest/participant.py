@@ -161,7 +161,7 @@ def _gather(
 
 
 def _check_header(f: CsvFile, expected: str) -> None:
-    if f.header.strip() != expected:
+    if ",".join(name.strip() for name in f.header.split(",")) != expected:
         raise TrialFault(
             "bad_csv", f"{f.member} line 1: header {f.header!r}, expected {expected!r}"
         )
@@ -361,8 +361,8 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
         i = int(np.argmax(step <= 0))
         raise TrialFault(
             "time_order",
-            f"{tf.tracks['HandTracker'].member} line {i + 3}: time {time[i + 1]!r} does not "
-            f"increase from {time[i]!r} (line {i + 2})",
+            f"{tf.tracks['HandTracker'].member} line {i + 3}: time {float(time[i + 1])} does not "
+            f"increase from {float(time[i])} (line {i + 2})",
         )
     columns: dict[str, np.ndarray] = {"frame": np.arange(n, dtype=np.int32), "time": time}
     tracks = []
@@ -384,8 +384,8 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
                 i = int(np.argmax(own_time != time[:m]))
                 raise TrialFault(
                     "time_base",
-                    f"{member} line {i + 2}: time {own_time[i]!r} differs from HandTracker's "
-                    f"{time[i]!r}",
+                    f"{member} line {i + 2}: time {float(own_time[i])} differs from HandTracker's "
+                    f"{float(time[i])}",
                 )
             block[:m] = pose.pose[start : start + m]
             text = [c.chunk(0) for c in pose.text.slice(start, m).columns]

@@ -28,6 +28,7 @@ from pipeline.ingest.participant import ParticipantResult, ingest_participant
 from pipeline.ingest.results import read_participants
 from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
 from pipeline.params import IngestParams
+from pipeline.provenance import stamped
 
 
 @claims("ingest", out="out_dir", inputs=("source_path",))
@@ -70,7 +71,7 @@ def run(
             pa.concat_tables([r.interactions for r in results]), tmp / "interactions.parquet"
         )
         report = _report(spec.path, trials, results, participants, ignored_top)
-        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        (tmp / "report.json").write_text(json.dumps(stamped(report), indent=2) + "\n")
         keys = ("trials_found", "trials_ok", "trials_quarantined", "frames_written")
         headline = {k: report[k] for k in (*keys, "structured_success_ok")}
         (tmp / "metrics.json").write_text(json.dumps(headline, indent=1) + "\n")

@@ -21,10 +21,12 @@ import pyarrow.parquet as pq
 
 from pipeline import parallel, schemas
 from pipeline.atomic import atomic_dir, claims
+from pipeline.core import exact
 from pipeline.core.modes import quirks
 from pipeline.dataset import BLOCK_NAMES
 from pipeline.demos import demo_trials, participant_demos, participant_layout_demos
 from pipeline.params import SegmentParams
+from pipeline.provenance import stamped
 from pipeline.segment.tables import add_demo, add_layout_demo, new_tables
 
 
@@ -91,11 +93,11 @@ def run(
             for name, schema in schemas.segment_tables(mode).items():
                 parts = [results[p][mode][name] for p in sorted(results)]
                 table = pa.concat_tables(parts) if parts else schema.empty_table()
-                tables[name] = schemas.conform(table, schema, name)
+                tables[name] = _snapped(schemas.conform(table, schema, name))
                 pq.write_table(tables[name], tmp / mode / f"{name}.parquet")
             general_mode = quirks(mode).general_layout
             report["modes"][mode] = (layout_report if general_mode else mode_report)(tables)
-        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        (tmp / "report.json").write_text(json.dumps(stamped(report), indent=2) + "\n")
         headline = {
             m: {"segmented": r["segmented"], "rejected": r["rejected"]}
             for m, r in report["modes"].items()
@@ -205,3 +207,25 @@ def mode_report(t: dict[str, pa.Table]) -> dict:
         },
         "dominant_object_disagreement": dict(disagree),
     }
+
+
+def _snapped(table: pa.Table) -> pa.Table:
+    """Every float value (in lists too) on exact.RESOLUTION's grid, nulls kept: the same
+    bytes on any CPU."""
+    columns = []
+    for field, column in zip(table.schema, table.columns, strict=True):
+        kind = field.type
+        if pa.types.is_floating(kind) or (
+            pa.types.is_list(kind) and pa.types.is_floating(kind.value_type)
+        ):
+            column = _snap_array(column.combine_chunks())
+        columns.append(column)
+    return pa.Table.from_arrays(columns, schema=table.schema)
+
+
+def _snap_array(array: pa.Array) -> pa.Array:
+    if pa.types.is_list(array.type):
+        values = _snap_array(array.values)
+        return pa.ListArray.from_arrays(array.offsets, values, mask=array.is_null())
+    values = exact.snap(array.to_numpy(zero_copy_only=False))
+    return pa.array(values, type=array.type, mask=array.is_null().to_numpy(zero_copy_only=False))

@@ -26,6 +26,7 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import evaluate_fold
 from pipeline.params import CurveParams, SelectParams, TrainParams
+from pipeline.provenance import stamped
 from pipeline.select.run import group_candidates, write_candidates
 from pipeline.train import selector as S
 from pipeline.train.fold import train_fold
@@ -136,7 +137,7 @@ def run(
             tmp, index=False
         )
     with atomic_file(reports_dir / "learning_curve.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+        tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
     _plot(df, params.mode, reports_dir / "learning_curve.png")
     return report
 

@@ -24,6 +24,7 @@ from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import planned_candidates
 from pipeline.params import SelectParams, TrainParams
+from pipeline.provenance import stamped
 from pipeline.train import selector as S
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.fold import train_fold
@@ -49,7 +50,7 @@ def group_candidates(
     elements, paths = [], []
     with tempfile.TemporaryDirectory(prefix="hlp-select-") as tmp:
         train_fold(seg_dir, tmp, mode, inner_fold, rest, inner)
-        models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode)
+        models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode, inner_fold, held)
         for demo, p, agreements in planned_candidates(ingest_dir, seg_dir, mode, held, models):
             key = {"participant": demo.participant, "trial": demo.trial}
             opts = p.options
@@ -135,7 +136,8 @@ def run(
         ):
             report["modes"].setdefault(job[1], {})[f"fold_{job[2]}"] = card["validation"]
         report["modes"] = {m: dict(sorted(f.items())) for m, f in sorted(report["modes"].items())}
-        (tmp / "report.json").write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+        text = json.dumps(stamped(report), indent=2, allow_nan=False)
+        (tmp / "report.json").write_text(text + "\n")
     return report
 
 

@@ -59,10 +59,18 @@ class TrainedModels:
     """Loads the six model files of a fold folder and answers the planner's questions.
 
     Each file must hold the learner its name says, trained on the features the planner
-    computes (and in `mode`, if given): its card is checked before the model is loaded.
+    computes (and in `mode` and for `fold`, if given, on none of the `unseen`
+    participants), with the bytes its card was written for: the card is checked before
+    the model is loaded (store.check_card).
     """
 
-    def __init__(self, folder: str | Path, mode: str | None = None):
+    def __init__(
+        self,
+        folder: str | Path,
+        mode: str | None = None,
+        fold: int | None = None,
+        unseen: tuple[str, ...] | list[str] = (),
+    ):
         folder = Path(folder)
         if not folder.is_dir():
             raise HlpError(f"models folder {folder} does not exist; run `hlp train` first")
@@ -73,7 +81,7 @@ class TrainedModels:
         for name in MODELS:
             path = folder / f"{name}.skops"
             features = L.FEATURES["arm" if name.startswith("arm_") else name]
-            store.check_card(path, name, features, mode)
+            store.check_card(path, name, features, mode, fold, unseen)
             self._m[name] = store.load(path)
 
     def _binary(self, name: str, features: np.ndarray):

@@ -82,6 +82,12 @@ def fold_fits(seg_dir, mode: str, fold: int, participants, params: TrainParams) 
     return fits
 
 
+def fold_inputs(seg_dir, mode: str) -> dict[str, str]:
+    """{file: SHA-256} of the segment tables a mode's learners read (their cards' inputs)."""
+    names = [*TABLES.values(), *(["demos"] if quirks(mode).general_layout else [])]
+    return store.input_hashes(Path(seg_dir) / mode / f"{n}.parquet" for n in names)
+
+
 def run_fit(fit: Fit):
     """One split's model and validation scores."""
     with warnings.catch_warnings():
@@ -89,10 +95,12 @@ def run_fit(fit: Fit):
         return L.fit_split(fit.x, fit.y, fit.split, fit.active_set)
 
 
-def save_fold(out_dir, mode: str, fold: int, participants, params, done: dict) -> dict:
+def save_fold(
+    out_dir, mode: str, fold: int, participants, params, done: dict, inputs: dict[str, str]
+) -> dict:
     """Keep the chosen split of every model; save it with its card; return the summary.
 
-    `done` maps each Fit to run_fit's (model, scores).
+    `done` maps each Fit to run_fit's (model, scores); `inputs` is `fold_inputs`.
     """
     leaky = not quirks(mode).clean_validation
     out = Path(out_dir) / mode / f"fold_{fold}"
@@ -118,6 +126,7 @@ def save_fold(out_dir, mode: str, fold: int, participants, params, done: dict) -
             if leaky
             else "clean (split, then balance the training part)",
             "seed": params.seed,
+            "inputs": inputs,
         }
         store.save(done[fits[chosen]][0], out / f"{name}.skops", card)
         summary[name] = {"rows": len(y), "chosen_split": chosen, "validation": scores[chosen]}
@@ -129,7 +138,7 @@ def train_fold(
 ) -> dict:
     """Train every learner of one mode and fold in this process; save; return scores."""
     done = {fit: run_fit(fit) for fit in fold_fits(seg_dir, mode, fold, participants, params)}
-    return save_fold(out_dir, mode, fold, participants, params, done)
+    return save_fold(out_dir, mode, fold, participants, params, done, fold_inputs(seg_dir, mode))
 
 
 def _demos_of_blocks(seg_dir, mode: str, participants, params: TrainParams):

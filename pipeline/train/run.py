@@ -21,7 +21,8 @@ from pipeline import parallel, schemas, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
 from pipeline.params import TrainParams
-from pipeline.train.fold import TABLES, fold_fits, run_fit, save_fold
+from pipeline.provenance import stamped
+from pipeline.train.fold import TABLES, fold_fits, fold_inputs, run_fit, save_fold
 from pipeline.train.splits import fold_participants, make_splits
 
 __all__ = ["TABLES", "run"]
@@ -60,6 +61,7 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
         fits.sort(key=lambda f: _COST[f.name], reverse=True)  # longest first: a short tail
         waiting = {key: sum(f.mode == key[0] and f.fold == key[1] for f in fits) for key in folds}
         done: dict = {key: {} for key in folds}
+        inputs = {m: fold_inputs(seg_dir, m) for m in modes}
         results = {}
         for (fit,), result in parallel.run_tasks(
             run_fit,
@@ -74,10 +76,13 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
             key = (fit.mode, fit.fold)
             done[key][fit] = result
             if len(done[key]) == waiting[key]:  # the fold is complete: save it, free it
-                results[key] = save_fold(tmp, *key, folds[key], params, done.pop(key))
+                results[key] = save_fold(
+                    tmp, *key, folds[key], params, done.pop(key), inputs[key[0]]
+                )
         for (mode, k), summary in sorted(results.items()):
             report["modes"].setdefault(mode, {})[f"fold_{k}"] = summary
-        (tmp / "report.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+        text = json.dumps(stamped(report), indent=2, default=float)
+        (tmp / "report.json").write_text(text + "\n")
     return report
 
 

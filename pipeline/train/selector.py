@@ -166,9 +166,17 @@ class LearnedSelector:
     the planner's budget; a test holds both to `predict`.
     """
 
-    def __init__(self, folder: str | Path, mode: str | None = None):
+    def __init__(
+        self,
+        folder: str | Path,
+        mode: str | None = None,
+        fold: int | None = None,
+        unseen: tuple[str, ...] | list[str] = (),
+    ):
         path = Path(folder) / FILE
-        card = store.check_card(path, "selector", FEATURES, mode)
+        if not path.is_file():
+            raise HlpError(f"selector folder {folder} holds no {FILE}; run `hlp select` first")
+        card = store.check_card(path, "selector", FEATURES, mode, fold, unseen)
         self.option = option_of(card)
         self.wide = self.option.wide
         self._columns = [FEATURES.index(c) for c in self.option.columns()]
@@ -335,6 +343,7 @@ def save(folder: Path, mode: str, fold: int, groups, params: SelectParams) -> di
             **{f"s_hlp_{k}": v for k, v in rules(elements, paths).items()},
         },
         "seed": params.seed,
+        "inputs": store.input_hashes([folder / ELEMENTS, folder / PAPER_PATHS]),
     }
     store.save(fit(elements, option), folder / FILE, card)
     return card

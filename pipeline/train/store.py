@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
 
-import numpy
-import scipy
-import sklearn
-import skops
 import skops.io as sio
 
+from pipeline import provenance
 from pipeline.errors import HlpError
 
 # Types a model file may hold beyond skops' defaults; anything else refuses to load.
@@ -27,24 +26,30 @@ ALLOWED_TYPES = {
 }
 
 
-def versions() -> dict[str, str]:
-    return {
-        "scikit-learn": sklearn.__version__,
-        "numpy": numpy.__version__,
-        "scipy": scipy.__version__,
-        "skops": skops.__version__,
-    }
+def sha256(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes (hex)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def input_hashes(paths: Iterable[str | Path]) -> dict[str, str]:
+    """{file name: SHA-256} of the input tables a model was trained from (its card's
+    `inputs`)."""
+    return {Path(p).name: sha256(p) for p in sorted(map(Path, paths))}
 
 
 def save(model, path: Path, card: dict) -> None:
     """Write `path` (.skops) and its card (`path` with .json), byte-identical for identical
-    models (`canonical`)."""
+    models (`canonical`); the card records the file's SHA-256, checked on every load."""
     path.parent.mkdir(parents=True, exist_ok=True)
     raw = path.with_name(f".{path.name}.raw")
     sio.dump(model, raw)
     canonical(raw, path)
     raw.unlink()
-    card = {**card, "versions": versions(), "file": path.name}
+    card = {**card, "versions": provenance.versions(), "file": path.name, "sha256": sha256(path)}
     path.with_suffix(".json").write_text(json.dumps(card, indent=2, default=float) + "\n")
 
 
@@ -125,9 +130,18 @@ def card(path: Path) -> dict:
     return data
 
 
-def check_card(path: Path, learner: str, features, mode: str | None = None) -> dict:
+def check_card(
+    path: Path,
+    learner: str,
+    features,
+    mode: str | None = None,
+    fold: int | None = None,
+    unseen: Iterable[str] = (),
+) -> dict:
     """The card of `path`, refused (HlpError) unless it holds `learner`, trained in `mode`
-    (if given) on `features`."""
+    and for `fold` (if given) on `features`, on none of the `unseen` participants (those
+    the caller tests), and the file's bytes are the ones the card was written for."""
+    path = Path(path)
     c = card(path)
     if c["learner"] != learner:
         raise HlpError(f"{path}: holds the {c['learner']!r} learner, expected {learner!r}")
@@ -135,4 +149,23 @@ def check_card(path: Path, learner: str, features, mode: str | None = None) -> d
         raise HlpError(f"{path}: trained in {c['mode']!r} mode, expected {mode!r}")
     if list(c["features"]) != list(features):
         raise HlpError(f"{path}: trained on features {c['features']}, expected {list(features)}")
+    if fold is not None and c.get("fold") != fold:
+        raise HlpError(
+            f"{path}: its card says fold {c.get('fold')}, but it sits where fold {fold}'s "
+            "models belong (fold folders swapped or copied?); retrain with `hlp train`"
+        )
+    leaked = sorted(set(unseen) & set(c.get("training_participants", ())))
+    if leaked:
+        raise HlpError(
+            f"{path}: trained on {', '.join(leaked)}, whom this run tests; refusing a model "
+            "that has seen its test participants"
+        )
+    if not isinstance(c.get("sha256"), str):
+        raise HlpError(f"{path.with_suffix('.json')}: the card records no sha256 of its file; "
+                       "retrain with `hlp train`")  # fmt: skip
+    if path.is_file() and sha256(path) != c["sha256"]:
+        raise HlpError(
+            f"{path}: its bytes are not those its card {path.with_suffix('.json').name} was "
+            "written for (replaced or damaged after training); retrain or restore the pair"
+        )
     return c
