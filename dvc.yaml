@@ -16,6 +16,7 @@ stages:
     - pipeline/mcap_io.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/tables.py
@@ -47,6 +48,7 @@ stages:
     - pipeline/cli.py
     - pipeline/core/__init__.py
     - pipeline/core/arm.py
+    - pipeline/core/exact.py
     - pipeline/core/examples.py
     - pipeline/core/geometry.py
     - pipeline/core/layout.py
@@ -60,6 +62,7 @@ stages:
     - pipeline/ingested.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/segment
@@ -93,6 +96,7 @@ stages:
     - pipeline/errors.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/tables.py
@@ -126,6 +130,7 @@ stages:
     - pipeline/cli.py
     - pipeline/core/__init__.py
     - pipeline/core/arm.py
+    - pipeline/core/exact.py
     - pipeline/core/examples.py
     - pipeline/core/geometry.py
     - pipeline/core/layout.py
@@ -143,8 +148,10 @@ stages:
     - pipeline/evaluate/__init__.py
     - pipeline/evaluate/planning.py
     - pipeline/ingested.py
+    - pipeline/inputs.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
     - pipeline/select/__init__.py
@@ -179,6 +186,7 @@ stages:
     - pipeline/cli.py
     - pipeline/core/__init__.py
     - pipeline/core/arm.py
+    - pipeline/core/exact.py
     - pipeline/core/examples.py
     - pipeline/core/geometry.py
     - pipeline/core/layout.py
@@ -196,8 +204,10 @@ stages:
     - pipeline/evaluate/__init__.py
     - pipeline/evaluate/planning.py
     - pipeline/ingested.py
+    - pipeline/inputs.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
     - pipeline/select
@@ -247,8 +257,10 @@ stages:
     - pipeline/evaluate/run.py
     - pipeline/evaluate/view.py
     - pipeline/ingested.py
+    - pipeline/inputs.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/segmented.py
@@ -343,6 +355,7 @@ stages:
     - pipeline/cli.py
     - pipeline/core/__init__.py
     - pipeline/core/arm.py
+    - pipeline/core/exact.py
     - pipeline/core/geometry.py
     - pipeline/core/layout.py
     - pipeline/core/modes.py
@@ -355,6 +368,7 @@ stages:
     - pipeline/errors.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/timings.py
