@@ -161,11 +161,21 @@ def test_ctrl_c_during_train_is_one_line_and_leaves_no_process(sample_segment, t
 
 
 def test_a_closed_stdout_ends_quietly(sample_models, tmp_path):
-    scene = REPO / "docs" / "examples" / "scene.json"
-    if not scene.exists():
-        scene = tmp_path / "scene.json"
-        scene.write_text(json.dumps({"obstacles": [], "target": {"x": 0.1, "z": 0.2},
-                                     "start": {"x": 0.0, "z": -0.25}}))  # fmt: skip
+    scene = tmp_path / "scene.json"
+    obstacles = [
+        {"name": "Med", "x": 0.2, "z": -0.105, "width": 0.10, "depth": 0.05},
+        {"name": "Long", "x": -0.06, "z": 0.055, "width": 0.15, "depth": 0.05},
+    ]
+    scene.write_text(
+        json.dumps(
+            {
+                "obstacles": obstacles,
+                "target": {"x": 0.0, "z": 0.175},
+                "start": {"x": 0.0, "z": -0.25},
+                "rows": [-0.105, 0.055],
+            }
+        )
+    )
     read, write = os.pipe()
     os.close(read)  # the reader has gone, as after `| head`
     done = subprocess.run(

@@ -123,7 +123,8 @@ def test_input_folders_are_checked(
         ["view", "sub_01", "25", "--in", "{x}"],
     ],
 )
-def test_every_input_option_refuses_a_missing_folder(tmp_path, capsys, command):
+def test_every_input_option_refuses_a_missing_folder(tmp_path, capsys, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)  # the defaults (data/ingested, ...) do not exist here either
     args = [a.format(x=tmp_path / "nowhere", out=tmp_path / "out") for a in command]
-    _refused(capsys, args, str(tmp_path / "nowhere"), "does not exist")
+    _refused(capsys, args, "does not exist; run `hlp")
     assert not (tmp_path / "out").exists()

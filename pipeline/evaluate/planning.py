@@ -38,7 +38,6 @@ from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan
 from pipeline.dataset import BLOCK_NAMES
 from pipeline.demos import demo_trials, participant_layout_demos
-from pipeline.inputs import selected_modes
 from pipeline.segmented import human_of, segmented_demos, start_state
 from pipeline.train.adapter import TrainedModels
 from pipeline.train.selector import LearnedSelector
@@ -306,8 +305,8 @@ def _two_row_columns(demo: TestDemo, p: Plan, q, scored: dict) -> dict:
 
 
 def _selector(selectors_dir, mode: str, fold: int, unseen: list[str]) -> LearnedSelector | None:
-    """The fold's selector, if the select stage made one for `mode` (select.modes)."""
-    if selectors_dir is None or mode not in selected_modes(selectors_dir):
+    """The fold's selector in `selectors_dir` (None: no learned selection)."""
+    if selectors_dir is None:
         return None
     return LearnedSelector(Path(selectors_dir) / mode / f"fold_{fold}", mode, fold, unseen)
 

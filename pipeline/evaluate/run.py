@@ -31,6 +31,7 @@ from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.evaluate.planning import METHODS, evaluate_fold
+from pipeline.inputs import selected_modes
 from pipeline.provenance import footer, stamped
 from pipeline.train.splits import fold_participants, read_splits
 
@@ -210,8 +211,9 @@ def run(
     training = [fold_participants(splits, k, "train") for k in range(folds)]
     dirs = (str(ingest_dir), str(seg_dir), str(models_dir))
     selectors = None if selectors_dir is None else str(selectors_dir)
+    selected = set() if selectors is None else selected_modes(selectors)  # select.modes
     jobs = [  # the general mode's (longest) first
-        (*dirs, m, k, test[k], selectors, training[k])
+        (*dirs, m, k, test[k], selectors if m in selected else None, training[k])
         for m in sorted(modes, key=lambda m: not quirks(m).general_layout)
         for k in range(folds)
     ]
