@@ -199,9 +199,9 @@ def run(
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "robot.json") as tmp:
         tmp.write_text(json.dumps(stamped(result), indent=2, allow_nan=False) + "\n")
-    headline = {  # strict success, the headline, per condition and method
-        c: {m: round(r["strict_success_rate"], 4) for m, r in methods.items()}
-        for c, methods in table.items()
+    headline = {  # `dvc metrics show`: each method's strict-success rate over every scene
+        f"{m}_strict": round(float(g["strict_success"].mean()), 4)
+        for m, g in df.groupby("method", sort=False)
     }
     with atomic_file(reports_dir / "robot_metrics.json") as tmp:  # `dvc metrics show`
         tmp.write_text(json.dumps(headline, indent=1, allow_nan=False) + "\n")

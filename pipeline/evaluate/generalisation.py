@@ -136,13 +136,10 @@ def write(report: dict, df, reports_dir: Path) -> None:
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "generalisation.json") as tmp:
         tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
-    headline = {  # `dvc metrics show`: a few numbers per block
-        block: {
-            f"{method}_s_hlp": round(entry["methods"][method]["s_hlp"], 3)
-            for method in ("hlp", "hlp_learned", "line")
-            if method in entry["methods"]
-        }
+    headline = {  # `dvc metrics show`: the learned selection's s_HLP per block
+        block: round(entry["methods"][m]["s_hlp"], 3)
         for block, entry in report["blocks"].items()
+        for m in ["hlp_learned" if "hlp_learned" in entry["methods"] else "hlp"]
     }
     with atomic_file(reports_dir / "generalisation_metrics.json") as tmp:
         tmp.write_text(json.dumps(headline, indent=1) + "\n")

@@ -405,10 +405,12 @@ def write_reports(report: dict, df: pd.DataFrame, modes, reports_dir: Path) -> N
             conf.to_csv(tmp, index=False)
     with atomic_file(reports_dir / "table1.json") as tmp:
         tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
-    headline = {
-        m: {k: round(v["mean"], 4) for k, v in r["table1"].items()}
+    headline = {  # `dvc metrics show`: s_HLP per mode (the rest in table1.json)
+        m: {"s_hlp": round(r["table1"]["s_hlp"]["mean"], 4)}
+        | ({"learned": round(r["learned_selection"]["s_hlp"]["mean"], 4)}
+           if "learned_selection" in r else {})
         for m, r in report["modes"].items()
-    }
+    }  # fmt: skip
     with atomic_file(reports_dir / "table1_metrics.json") as tmp:  # `dvc metrics show`
         tmp.write_text(json.dumps(headline, indent=1) + "\n")
     timings = {
