@@ -19,6 +19,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
@@ -50,8 +51,6 @@ def _worker_init() -> None:
     """A pool worker dies with the stage that started it, even by SIGKILL (Linux's
     PR_SET_PDEATHSIG), leaves Ctrl-C to the stage (which stops it: one message, not one
     traceback per worker), and uses one BLAS / OpenMP thread (workers share the cores)."""
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         import ctypes
@@ -130,15 +129,21 @@ def _ray(fn, jobs, workers, address, shared, bar):
     started = not ray.is_initialized()
     if started:
         options = {"logging_level": "WARNING", "log_to_driver": False}
-        if address:
-            ray.init(address=address, **options)
-        else:
-            ray.init(
-                num_cpus=workers,
-                include_dashboard=False,
-                object_store_memory=200 * 1024**2,
-                **options,
-            )
+        # Ray's processes inherit an ignored SIGINT: Ctrl-C (sent to the whole foreground
+        # group) reaches only this process, which then shuts Ray down cleanly.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            if address:
+                ray.init(address=address, **options)
+            else:
+                ray.init(
+                    num_cpus=workers,
+                    include_dashboard=False,
+                    object_store_memory=200 * 1024**2,
+                    **options,
+                )
+        finally:
+            signal.signal(signal.SIGINT, previous)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
         refs = {k: ray.put(v) for k, v in shared.items()}
@@ -147,7 +152,8 @@ def _ray(fn, jobs, workers, address, shared, bar):
             while queue and len(pending) < workers:
                 i, job = queue.pop(0)
                 pending[remote.remote(*job, **refs)] = i
-            done, _ = ray.wait(list(pending), num_returns=1)
+            # a short timeout: a blocked ray.wait does not let Python see Ctrl-C
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
             for ref in done:
                 i = pending.pop(ref)
                 result = ray.get(ref)

@@ -118,6 +118,12 @@ def test_quarantine_reasons_print_plain_numbers(small_tree, tmp_path):
 # ---- interrupts, limits, pipes ---------------------------------------------------------------
 
 
+def _default_sigint() -> None:
+    """A child that reacts to Ctrl-C even when this suite runs in the background (where
+    the shell starts it with SIGINT ignored, and a child inherits that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _hlp(*args, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "pipeline.cli", *args],
@@ -125,6 +131,7 @@ def _hlp(*args, **kwargs) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,  # its own process group, as a terminal's foreground job
+        preexec_fn=_default_sigint,
         **kwargs,
     )
 
@@ -237,3 +244,34 @@ def test_deploy_workers_leave_no_temporary_folder(sample_models):
     tasks._MODELS.clear()
     tasks._models(blob["files"], blob["fingerprint"], "corrected")
     assert set(Path(tempfile.gettempdir()).glob("hlp-models-*")) == before
+
+
+def test_ctrl_c_during_a_ray_sweep_leaves_no_process(tmp_path):
+    """The deploy sweep's backend: Ctrl-C stops the driver, and Ray's processes with it."""
+    script = (
+        "import sys, time\n"
+        "from pipeline import parallel\n"
+        "def nap(seconds):\n"
+        "    time.sleep(seconds)\n"
+        "try:\n"
+        "    list(parallel.run_tasks(nap, [(60,), (60,)], workers=2, backend='ray',"
+        " quiet=True))\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', file=sys.stderr)\n"
+        "    sys.exit(130)\n"
+    )
+    job = subprocess.Popen([sys.executable, "-c", script], cwd=REPO, stderr=subprocess.PIPE,
+                           start_new_session=True, preexec_fn=_default_sigint)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until Ray's workers run the tasks
+        names = [Path(f"/proc/{p}/cmdline").read_bytes() for p in _descendants_of_session(job.pid)]
+        if sum(b"ray::nap" in n for n in names) == 2:
+            break
+        time.sleep(0.5)
+    os.killpg(job.pid, signal.SIGINT)
+    _, err = job.communicate(timeout=60)
+    assert job.returncode == 130 and err.decode().strip().endswith("interrupted"), err
+    deadline = time.monotonic() + 15
+    while _descendants_of_session(job.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _descendants_of_session(job.pid) == []

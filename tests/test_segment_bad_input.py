@@ -90,7 +90,10 @@ def test_a_missing_frames_file_is_refused(ingest_copy, tmp_path, capsys):
 
 def test_not_an_ingest_output(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
-    _refused(capsys, _segment(tmp_path / "empty", tmp_path / "out"), "is not an ingest output")
+    _refused(capsys, _segment(tmp_path / "empty", tmp_path / "out"), "is an empty folder")
+    (tmp_path / "empty" / "notes.txt").write_text("not an ingest output")
+    words = "is not a stage output (no .hlp-output.json); expected the output of `hlp ingest`"
+    _refused(capsys, _segment(tmp_path / "empty", tmp_path / "out"), words)
 
 
 def test_the_ingest_folder_is_not_an_out(ingest_copy, capsys):

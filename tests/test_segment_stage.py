@@ -205,5 +205,6 @@ def test_too_short_tracks_are_rejected(sample_ingest, tmp_path):
 
 def test_segment_needs_an_ingest_output(tmp_path, capsys):
     (tmp_path / "i").mkdir()
+    (tmp_path / "i" / "trials.parquet").write_bytes(b"")
     assert main(["segment", "--in", str(tmp_path / "i"), "--out", str(tmp_path / "o")]) == 2
-    assert "is not an ingest output" in capsys.readouterr().err
+    assert "expected the output of `hlp ingest`" in capsys.readouterr().err

@@ -107,10 +107,11 @@ def test_plan_command_prints_a_plan(sample_models, tmp_path, capsys):
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["train", "--in", "nowhere", "--out", "{tmp}/x"], "has no reference examples"),
-        (["evaluate", "--models", "nowhere", "--out", "{tmp}/e"], "holds no splits.parquet"),
+        (["train", "--in", "nowhere", "--out", "{tmp}/x"], "--in nowhere does not exist"),
+        (["evaluate", "--models", "nowhere", "--out", "{tmp}/e"], "does not exist; run `hlp"),
     ],
 )
-def test_missing_inputs_exit_with_one_line(tmp_path, capsys, args, words):
+def test_missing_inputs_exit_with_one_line(tmp_path, capsys, monkeypatch, args, words):
+    monkeypatch.chdir(tmp_path)  # no data/ here: the default input folders are missing too
     assert main([a.format(tmp=tmp_path) for a in args]) == 2
     assert words in capsys.readouterr().err
