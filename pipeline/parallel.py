@@ -130,7 +130,9 @@ def _ray(fn, jobs, workers, address, shared, bar):
     if started:
         options = {"logging_level": "WARNING", "log_to_driver": False}
         # Ray's processes inherit an ignored SIGINT: Ctrl-C (sent to the whole foreground
-        # group) reaches only this process, which then shuts Ray down cleanly.
+        # group) reaches only this process, which then shuts Ray down cleanly. Ray replaces
+        # the SIGTERM handler with its own (a stack dump, exit 1): the stage's is put back.
+        term = signal.getsignal(signal.SIGTERM)
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             if address:
@@ -144,6 +146,7 @@ def _ray(fn, jobs, workers, address, shared, bar):
                 )
         finally:
             signal.signal(signal.SIGINT, previous)
+            signal.signal(signal.SIGTERM, term if term is not None else signal.SIG_DFL)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
         refs = {k: ray.put(v) for k, v in shared.items()}
