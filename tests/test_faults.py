@@ -150,10 +150,13 @@ def _descendants_of_session(sid: int) -> list[int]:
 
 def test_ctrl_c_during_train_is_one_line_and_leaves_no_process(sample_segment, tmp_path):
     params = tmp_path / "params.yaml"
-    params.write_text("train:\n  train_participants: 4\n  folds: 2\n  workers: 2\n")
+    params.write_text("train:\n  train_participants: 4\n  folds: 5\n  workers: 2\n")
     job = _hlp("train", "--in", str(sample_segment), "--out", str(tmp_path / "models"),
                "--params", str(params), "--quiet")  # fmt: skip
-    time.sleep(8)  # the workers are fitting
+    deadline = time.monotonic() + 60
+    while len(_descendants_of_session(job.pid)) < 3 and time.monotonic() < deadline:
+        time.sleep(0.2)  # until the two workers are up
+    time.sleep(2)  # and fitting
     assert job.poll() is None
     os.killpg(job.pid, signal.SIGINT)  # what Ctrl-C sends: the whole foreground group
     _, err = job.communicate(timeout=60)
