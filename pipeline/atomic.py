@@ -73,11 +73,7 @@ def check_out(out: str | Path, stage: str, inputs: Iterable[str | Path] = ()) ->
                 f"--out {out} is, holds or lies in the input {item}; choose another folder"
             )
     if path.is_dir() and any(path.iterdir()):
-        manifest = path / MANIFEST
-        try:
-            owner = json.loads(manifest.read_text()).get("stage")
-        except (OSError, ValueError, AttributeError):
-            owner = None
+        owner = output_owner(path)
         if owner is None:
             raise OutputError(
                 f"--out {out} is a non-empty folder that is not an output of `hlp {stage}` "
@@ -87,6 +83,15 @@ def check_out(out: str | Path, stage: str, inputs: Iterable[str | Path] = ()) ->
             raise OutputError(f"--out {out} is an output of `hlp {owner}`, not of `hlp {stage}`")
     _writable(path, out)
     return path
+
+
+def output_owner(folder: Path) -> str | None:
+    """The stage whose output `folder` is (its manifest), or None."""
+    try:
+        owner = json.loads((Path(folder) / MANIFEST).read_text()).get("stage")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return owner if isinstance(owner, str) else None
 
 
 def check_file(path: str | Path, option: str) -> Path:

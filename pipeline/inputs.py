@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pipeline.atomic import MANIFEST
+from pipeline.atomic import MANIFEST, output_owner
 from pipeline.errors import SourceError
 
 
@@ -22,19 +22,11 @@ def input_folder(path: str | Path, option: str, stage: str | None = None) -> Pat
     if not any(folder.iterdir()):
         raise SourceError(f"{option} {path} is an empty folder{run}")
     if stage is not None:
-        owner = _owner(folder)
+        owner = output_owner(folder)
         if owner != stage:
             made = f"an output of `hlp {owner}`" if owner else f"not a stage output (no {MANIFEST})"
             raise SourceError(f"{option} {path} is {made}; expected the output of `hlp {stage}`")
     return folder
-
-
-def _owner(folder: Path) -> str | None:
-    try:
-        owner = json.loads((folder / MANIFEST).read_text()).get("stage")
-    except (OSError, ValueError, AttributeError):
-        return None
-    return owner if isinstance(owner, str) else None
 
 
 def selected_modes(selectors_dir: str | Path) -> set[str]:
