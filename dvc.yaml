@@ -148,7 +148,6 @@ stages:
     - pipeline/evaluate/__init__.py
     - pipeline/evaluate/planning.py
     - pipeline/ingested.py
-    - pipeline/inputs.py
     - pipeline/parallel.py
     - pipeline/params.py
     - pipeline/provenance.py
@@ -204,7 +203,6 @@ stages:
     - pipeline/evaluate/__init__.py
     - pipeline/evaluate/planning.py
     - pipeline/ingested.py
-    - pipeline/inputs.py
     - pipeline/parallel.py
     - pipeline/params.py
     - pipeline/provenance.py
@@ -392,9 +390,20 @@ stages:
         cache: false
     - reports/robot.json:
         cache: false
+    - reports/robot_anytime.png:
+        cache: false
     metrics:
     - reports/robot_metrics.json:
         cache: false
+    plots:
+    - reports/robot_anytime.csv:
+        cache: false
+        template: anytime
+        x: budget_ksteps
+        y: share
+        x_label: budget [thousand simulation steps]
+        y_label: share of scenes solved (strict)
+        title: Share of robot scenes solved (strict) within a budget, per method (a smoke run; the full sweep is reports/full/)
 plots:
 - learning_curve:
     template: scatter

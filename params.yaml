@@ -106,9 +106,9 @@ deploy:
   # The optimiser (the lineage's settings, docs/decisions.md): rollouts per iteration, stop
   # rules, noise (fraction of each control's half range), update rule (greedy | softmax).
   samples: 16
-  iterations: 40
-  patience: 15
-  time_limit: 180.0
+  budget_steps: 240000
+  patience: 8
+  wall_cap: 1800.0
   noise: 0.3
   update: greedy
   # Runs at once on Ray (0: in this process), rollout threads per run, a cluster's address.

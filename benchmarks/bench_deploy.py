@@ -6,11 +6,15 @@
   against the ~13,000 steps/s measured for this robot in sto-notes.md.
 - The sweep on Ray: the same optimisation runs with 1 and with 2 workers (one rollout thread
   each), runs per minute and their ratio (target: close to 2 on 2 cores).
+- The robot at scale: CPU seconds per optimisation run with the landed settings (no
+  sleeping, a 0.15 m/s hand, 40 iterations of 16, patience 15) against today's (sleeping,
+  0.25 m/s, 240,000 steps, patience 8), HLP and STO on the same fresh scenes; prints the ratio
+  (target: at least 3) and both settings' strict successes.
 
 Needs trained models (models/, from `dvc repro` or `hlp train`).
 
     python benchmarks/bench_deploy.py [--models models] [--mode corrected] [--scenes 50]
-        [--runs 8]
+        [--runs 8] [--cheaper-scenes 4] [--only-cheaper]
 """
 
 from __future__ import annotations
@@ -67,6 +71,41 @@ def rollout_rate() -> None:
     )
 
 
+def cheaper(models, q, scenes: int) -> None:
+    """CPU seconds per run, the landed settings against today's, on fresh Gen I scenes."""
+    from pipeline.deploy import world
+
+    def one(scene, method, landed: bool):
+        world.SLEEP, init.HAND_SPEED = (False, 0.15) if landed else (True, 0.25)
+        problem, _ = init.start_problem(scene)
+        first = init.hlp(problem, models, q) if method == "hlp" else init.straight_line(problem)
+        per_rollout = int(first.steps.sum()) + problem.settle_steps
+        params = (
+            sto.StoParams(budget_steps=(1 + 40 * 16) * per_rollout, patience=15, threads=1)
+            if landed
+            else sto.StoParams(threads=1)
+        )
+        result = sto.optimise(problem, first.points, first.steps, params, np.random.default_rng(0))
+        return result.cpu_seconds, result.strict_success
+
+    totals = {True: [0.0, 0], False: [0.0, 0]}
+    for i in range(scenes):
+        scene = make_scene("generalisation_1", 202, i)
+        for method in ("hlp", "sto"):
+            for landed in (True, False):
+                cpu, ok = one(scene, method, landed)
+                totals[landed][0] += cpu
+                totals[landed][1] += ok
+    world.SLEEP, init.HAND_SPEED = True, 0.25
+    (old, old_ok), (new, new_ok) = totals[True], totals[False]
+    runs = 2 * scenes
+    print(
+        f"robot at scale: {runs} runs (HLP and STO on {scenes} fresh Gen I scenes), CPU per "
+        f"run landed {old / runs:.1f} s ({old_ok} strict), today {new / runs:.1f} s "
+        f"({new_ok} strict); ratio {old / new:.2f} (target: at least 3)"
+    )
+
+
 def sweep_rate(runs: int) -> None:
     """The same STO runs (at most 6 iterations each) with 1 and 2 tasks at once on one local
     Ray cluster of 2 CPUs, started and warmed up before the clock starts."""
@@ -75,10 +114,10 @@ def sweep_rate(runs: int) -> None:
     settings = {
         "mode": "corrected",
         "samples": 16,
-        "iterations": 6,
+        "budget_steps": 90_000,  # about 6 iterations of 16 rollouts
         "noise": 0.3,
         "patience": 100,
-        "time_limit": 600.0,
+        "wall_cap": 600.0,
         "update": "greedy",
     }
     tasks = [
@@ -126,12 +165,15 @@ def main() -> None:
     ap.add_argument("--mode", default="corrected")
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--cheaper-scenes", type=int, default=4, help="scenes of `cheaper`")
+    ap.add_argument("--only-cheaper", action="store_true", help="only the landed-vs-today runs")
     args = ap.parse_args()
-    init_times(
-        TrainedModels(Path(args.models) / args.mode / "fold_0"), quirks(args.mode), args.scenes
-    )
-    rollout_rate()
-    sweep_rate(args.runs)
+    models = TrainedModels(Path(args.models) / args.mode / "fold_0")
+    if not args.only_cheaper:
+        init_times(models, quirks(args.mode), args.scenes)
+        rollout_rate()
+        sweep_rate(args.runs)
+    cheaper(models, quirks(args.mode), args.cheaper_scenes)
     print(f"code fingerprint (hlp) {cache.code_fingerprint('hlp')[:12]}")
 
 

@@ -196,6 +196,8 @@ def _deploy(args: argparse.Namespace) -> int:
         overrides["scenes"] = args.scenes
     if args.conditions:
         overrides["conditions"] = tuple(args.conditions)
+    if args.ray_address:
+        overrides["ray_address"] = args.ray_address
     params = read(DeployParams, args.params, overrides)
     report = run(
         args.models,
@@ -364,6 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=int, default=None, help="override deploy.scenes")
     p.add_argument("--conditions", nargs="+", default=None, help="override deploy.conditions")
     p.add_argument("--workers", type=int, default=None, help="override deploy.workers (0: no Ray)")
+    p.add_argument(
+        "--ray-address", default=None, help="run on this Ray cluster (override deploy.ray_address)"
+    )
     p.add_argument(
         "--cache", default="data/deploy_cache", help="finished runs, reused by later sweeps"
     )

@@ -221,8 +221,10 @@ class DeployParams(_Section):
         seed: seeds the scene generators and the optimiser's noise.
         mode, fold: whose trained models plan HLP's initialisation.
         methods: of 'hlp', 'sto', 'line'.
-        samples, iterations, patience, time_limit [s], noise, update ('greedy' |
-            'softmax'): the optimiser (sto.StoParams).
+        samples (rollouts per iteration), budget_steps (simulation steps over a run's
+            rollouts, the same for every method), patience (iterations without
+            improvement), wall_cap [s] (a far safety cap, never the budget), noise, update
+            ('greedy' | 'softmax'): the optimiser (sto.StoParams).
         workers: runs at once (Ray; 0: in this process); threads: rollout threads per run;
         ray_address: an existing Ray cluster (null: a local one).
         rerun_scenes: scenes per condition drawn in logs/deploy.rrd, every method.
@@ -240,9 +242,9 @@ class DeployParams(_Section):
     fold: NonNegative = 0
     methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)] = METHODS  # type: ignore[valid-type]
     samples: Count = 16
-    iterations: Count = 40
-    patience: Count = 15
-    time_limit: Annotated[StrictFloat, Field(gt=0)] = 180.0
+    budget_steps: Count = 240_000
+    patience: Count = 8
+    wall_cap: Annotated[StrictFloat, Field(gt=0)] = 1800.0
     noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
     update: Literal["greedy", "softmax"] = "greedy"
     workers: Annotated[StrictInt, Field(ge=0, le=4096)] = 2

@@ -3,10 +3,13 @@ detection on hand-set states, and a cost priced along the trajectory."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from pipeline.deploy import cost, init, power, sto
+from pipeline.deploy.outcome import assess
 from pipeline.deploy.scenes import make_scene
 from pipeline.params import DeployParams
 
@@ -69,10 +72,19 @@ def test_the_cost_is_priced_along_the_trajectory():
     assert cost.along(problem, ev.states, table, w)[0] - base == pytest.approx(3 * w.w_table)
 
 
+def test_an_object_over_the_edge_is_priced():
+    problem, _ = init.start_problem(make_scene("generalisation_1", SEED, 0))
+    q = problem.qpos0
+    outcome = assess(problem, q)
+    w = cost.Weights()
+    over = dataclasses.replace(outcome, boundary=outcome.boundary + 1)
+    assert cost.final(problem, q, over, w) - cost.final(problem, q, outcome, w) == w.w_edge
+
+
 def test_sto_never_worsens_and_improves_on_a_scene():
     problem, _ = init.start_problem(make_scene("generalisation_1", SEED, 1))
     initial = init.straight_line(problem)
-    params = sto.StoParams(iterations=4, samples=8, threads=2)
+    params = sto.StoParams(budget_steps=40_000, samples=8, threads=2)
     result = sto.optimise(problem, initial.points, initial.steps, params, np.random.default_rng(0))
     history = np.array(result.cost_history)
     assert np.all(np.diff(history) <= 0) and np.isfinite(history).all()
@@ -80,3 +92,19 @@ def test_sto_never_worsens_and_improves_on_a_scene():
     # The returned sequence's verdict is what a fresh rollout of it says.
     replay = sto.execute(problem, result.points, initial.steps)
     assert replay.outcome.strict_success == result.strict_success
+    assert result.steps <= params.budget_steps and not result.capped  # counted in simulation
+
+
+def test_an_optimisation_on_one_thread_is_the_same_run_again():
+    """The sweep's setting (deploy.threads 1): the same seed gives the same control sequence,
+    whatever ran before it in the process (with 2 rollout threads the first run of a process
+    differed from later ones in the 4th digit of a cost: docs/decisions.md)."""
+    problem, _ = init.start_problem(make_scene("generalisation_1", SEED, 1))
+    initial = init.straight_line(problem)
+    params = sto.StoParams(budget_steps=40_000, samples=8, threads=1)
+    runs = [
+        sto.optimise(problem, initial.points, initial.steps, params, np.random.default_rng(0))
+        for _ in range(2)
+    ]
+    assert runs[0].cost_history == runs[1].cost_history and runs[0].steps == runs[1].steps
+    assert np.array_equal(runs[0].points, runs[1].points)

@@ -11,12 +11,12 @@ import pytest
 
 from pipeline import parallel, rerun_io, schemas
 from pipeline.cli import main
-from pipeline.deploy import cache, report
+from pipeline.deploy import cache, report, run
 
 
 def _deploy(tmp_path, models, *extra, scenes=1, workers=0):
     (tmp_path / "params.yaml").write_text(
-        "deploy:\n  iterations: 2\n  samples: 4\n  mode: reference\n  rerun_scenes: 1\n"
+        "deploy:\n  budget_steps: 10000\n  samples: 4\n  mode: reference\n  rerun_scenes: 1\n"
         f"  power_scenes: 3\n  scenes: {scenes}\n  workers: {workers}\n"
     )
     return main(
@@ -49,6 +49,10 @@ def test_deploy_writes_results_reports_and_recording(sample_models, tmp_path):
     assert len(df) == 6 and set(df["method"]) == {"hlp", "sto", "line"}
     assert np.allclose(df["total_s"], df["init_s"] + df["opt_s"])
     assert (df[df["method"] == "line"]["iterations"] == 0).all()
+    assert (df["steps"] <= 10_000).all() and not df["capped"].any()  # the budget holds
+    solved = df["strict_success"]
+    assert (df["steps_to_strict"].notna() == solved).all()
+    assert (df[df["method"] != "line"]["opt_cpu_s"] > 0).all()
     assert (~df["strict_success"] | df["success"]).all()  # strict implies the paper's
     robot = json.loads((tmp_path / "reports" / "robot.json").read_text())
     for condition in ("generalisation_1", "generalisation_2_9"):
@@ -61,12 +65,21 @@ def test_deploy_writes_results_reports_and_recording(sample_models, tmp_path):
             lo, hi = r["strict_success_ci"]
             assert 0 <= lo <= r["strict_success_rate"] <= hi <= 1
     assert set(robot["power"]) == {"line_floor", "immovable_line", "free_corridor", "detection"}
+    assert robot["run"] == "smoke" and {"mujoco", "dm-control", "numpy"} <= set(robot["versions"])
+    assert robot["comparison"]["generalisation_1"]["verdict"]["strict_success"] is None
+    curves = (tmp_path / "reports" / "robot_anytime.csv").read_text().splitlines()
+    assert curves[0] == "condition,method,budget_ksteps,share" and len(curves) == 1 + 6 * 121
     assert robot["power"]["detection"]["holds"]
     md = (tmp_path / "reports" / "robot.md").read_text()
     assert "strict success" in md and "McNemar" in md and "| generalisation_1 | HLP |" in md
+    assert "A smoke run that decides nothing" in md
     assert (tmp_path / "reports" / "robot_success.png").stat().st_size > 10_000
     entities = rerun_io.summarize(tmp_path / "deploy.rrd")
-    assert any(e.endswith("gen1_000_hlp/robot/arm") for e in entities)
+    # The robot's own geometry: its links' and fingers' bodies, each moving by its pose.
+    assert any(e.endswith("gen1_000_hlp/robot/jaco_arm_b_3") for e in entities)
+    assert any(
+        e.endswith("gen1_000_hlp/robot/jaco_arm_jaco_hand_b_finger_tip_2/geom_0") for e in entities
+    )
     assert any(e.endswith("gen2_9_000_line/objects/target") for e in entities)
     assert any(e.endswith("gen1_000_sto/events") for e in entities)  # contacts and verdict
     assert len(json.loads((tmp_path / "deployed" / "scenes.json").read_text())) == 2
@@ -95,13 +108,26 @@ def test_a_larger_sweep_reuses_the_finished_runs(sample_models, tmp_path, capsys
 
 def test_the_cache_key_changes_with_what_a_result_depends_on():
     scene = {"name": "s", "obstacles": []}
-    k = cache.key(scene, "sto", {"samples": 16}, None, "code")
-    assert k == cache.key(dict(scene), "sto", {"samples": 16}, None, "code")
-    assert k != cache.key(scene, "hlp", {"samples": 16}, None, "code")
-    assert k != cache.key(scene, "sto", {"samples": 8}, None, "code")
-    assert k != cache.key(scene, "sto", {"samples": 16}, "models", "code")
-    assert k != cache.key(scene, "sto", {"samples": 16}, None, "code2")
-    assert k != cache.key({**scene, "name": "t"}, "sto", {"samples": 16}, None, "code")
+    seed = [7, 1, 0, 1]
+
+    def key(scene=scene, method="sto", settings=None, models=None, code="code", seed=seed):
+        return cache.key(scene, method, settings or {"samples": 16}, models, code, seed)
+
+    k = key()
+    assert k == key(scene=dict(scene))
+    assert k != key(method="hlp")
+    assert k != key(settings={"samples": 8})
+    assert k != key(models="models")
+    assert k != key(code="code2")
+    assert k != key(scene={**scene, "name": "t"})
+    assert k != key(seed=[7, 1, 1, 1])
+
+
+def test_a_runs_seed_does_not_depend_on_the_sweeps_size():
+    """Scene 1 of Generalisation II-5 draws the same noise in a 6-scene and a 100-scene
+    sweep (it was once its position in the whole sweep's list)."""
+    seed = run.task_seed(7, "generalisation_2_5", 1, "sto")
+    assert seed == (7, 1, 1, 1) and run.task_seed(7, "generalisation_2_5", 1, "hlp") != seed
 
 
 def test_run_tasks_on_local_ray_yields_every_result():

@@ -184,7 +184,7 @@ def _deploy(models, tmp_path, *extra):
 @pytest.mark.parametrize(
     "text, words",
     [
-        ("deploy:\n  time_limit: soon\n", "time_limit: input should be a valid number"),
+        ("deploy:\n  wall_cap: soon\n", "wall_cap: input should be a valid number"),
         ("deploy:\n  noise: 2\n", "noise"),
         ("deploy:\n  seed: '7'\n", "seed: input should be a valid integer"),
         ("deploy:\n  scenes: 0\n", "scenes"),
@@ -192,7 +192,7 @@ def _deploy(models, tmp_path, *extra):
         ("deploy:\n  methods: []\n", "methods"),
         ("deploy:\n  update: newton\n", "update"),
         ("deploy:\n  ray_address: 3\n", "ray_address"),
-        ("deploy:\n  iterations: true\n", "iterations"),
+        ("deploy:\n  budget_steps: true\n", "budget_steps"),
     ],
 )
 def test_deploy_bad_params(sample_models, tmp_path, capsys, text, words):

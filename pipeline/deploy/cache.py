@@ -29,7 +29,7 @@ CODE = {
     "hlp": ("deploy", "core", "train/adapter.py", "train/learners.py", "train/store.py"),
 }
 # Modules of deploy/ that only report: editing them does not invalidate results.
-REPORTING = {"run.py", "report.py", "view.py", "cache.py", "power.py"}
+REPORTING = {"run.py", "report.py", "stats.py", "view.py", "cache.py", "power.py"}
 
 
 def _digest(*parts: bytes) -> str:
@@ -61,10 +61,20 @@ def folder_fingerprint(folder: str | Path) -> str:
     return _digest(*(f"{f.relative_to(folder)}".encode() + f.read_bytes() for f in files))
 
 
-def key(scene: dict, method: str, settings: dict, models: str | None, code: str) -> str:
-    """The cache key of one run (hex)."""
+def key(
+    scene: dict, method: str, settings: dict, models: str | None, code: str, seed: list[int]
+) -> str:
+    """The cache key of one run (hex): everything its result depends on, the optimiser's
+    seed included."""
     blob = json.dumps(
-        {"scene": scene, "method": method, "settings": settings, "models": models, "code": code},
+        {
+            "scene": scene,
+            "method": method,
+            "settings": settings,
+            "models": models,
+            "code": code,
+            "seed": list(seed),
+        },
         sort_keys=True,
         allow_nan=False,
     )

@@ -16,6 +16,7 @@ and the final state pays for
   beyond its goal threshold), plus d;
 - each obstacle within `outcome.NEAR_HAND` of the space between the fingers: `w_near`
   (the lineage: 500 per obstacle within 3 cm of the hand);
+- each object hanging over the table's edge (strict success fails on it): `w_edge`;
 - each toppled object, the target included: `w_topple`; and the obstacles' height change
   (`mpc_with_pf`'s object height cost), `w_height` per metre;
 - control effort, `w_effort` x the sum of squared control points.
@@ -85,6 +86,7 @@ def final(problem: Problem, qpos: np.ndarray, result: Outcome, w: Weights) -> fl
         w.w_goal * outside
         + distance
         + w.w_near * result.near_hand
+        + w.w_edge * result.boundary
         + w.w_topple * (result.toppled + result.target_toppled)
         + w.w_height * height
     )

@@ -34,7 +34,7 @@ MAX_HEADING = np.radians(75)  # the hand's heading stays within this of straight
 # below it for 40 cm and sweep the rows).
 REACH_PITCH = 0.8  # rad
 GRASP_PITCH = 0.0  # rad, the hand level at the pre-grasp pose (a pitched hand pushes the can)
-HAND_SPEED = 0.15  # m/s, the hand's speed along a segment (people reach at 0.1-0.2 m/s here)
+HAND_SPEED = 0.25  # m/s, the hand's speed along a segment (a Jaco moves at up to 0.2-0.3 m/s)
 SPEED_FRACTION = 0.8  # of each actuator's velocity limit
 MIN_SEGMENT = 0.25  # s
 APPROACH = 0.08  # m before the target: where the hand starts opening

@@ -22,11 +22,11 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.deploy import cache, power, report, world
 from pipeline.deploy.scenes import RobotScene, make_scene
 from pipeline.deploy.tasks import Task, run_task
-from pipeline.params import CONDITIONS, DeployParams
+from pipeline.params import CONDITIONS, METHODS, DeployParams
 from pipeline.provenance import footer, stamped
 from pipeline.train.adapter import TrainedModels
 
-SETTINGS = ("mode", "samples", "iterations", "noise", "patience", "time_limit", "update")
+SETTINGS = ("mode", "samples", "budget_steps", "noise", "patience", "wall_cap", "update")
 DEFINITIONS = {
     "success": (
         f"at the final state the target's centre within {world.PREGRASP_RADIUS} m "
@@ -50,28 +50,36 @@ def _models(folder: Path, mode: str, fold: int) -> dict:
     return {"files": files, "fingerprint": cache.folder_fingerprint(folder)}
 
 
+def task_seed(seed: int, condition: str, index: int, method: str) -> tuple[int, int, int, int]:
+    """The optimiser's seed of one run: the sweep's seed, the scene's condition and index
+    within it, the method; the same whatever else the sweep runs, so a smaller sweep is a
+    prefix of a larger one run for run (the index was once the position in the whole
+    sweep's list, which made a Generalisation II run depend on the sweep's size)."""
+    return (seed, CONDITIONS.index(condition), index, METHODS.index(method))
+
+
 def sweep(
-    scenes: list[RobotScene],
+    scenes: list[tuple[int, RobotScene]],
     params: DeployParams,
     models_dir: Path,
     cache_dir: Path,
     quiet: bool = False,
 ) -> tuple[dict, dict]:
-    """Every method on every scene, from the cache where it can: ({(scene, method): record},
-    counts of cached and run tasks)."""
+    """Every method on every (index within its condition, scene), from the cache where it
+    can: ({(scene, method): record}, counts of cached and run tasks)."""
     store = cache.ResultCache(cache_dir)
     store.sweep_temporaries()
     models = _models(models_dir, params.mode, params.fold) if "hlp" in params.methods else None
     code = {m: cache.code_fingerprint(m) for m in params.methods}
     settings = {k: getattr(params, k) for k in SETTINGS}
     records, todo = {}, []
-    for i, scene in enumerate(scenes):
+    for index, scene in scenes:
         for m in params.methods:
             fingerprint = models["fingerprint"] if m == "hlp" else None
-            k = cache.key(scene.to_dict(), m, settings, fingerprint, code[m])
+            seed = task_seed(params.seed, scene.condition, index, m)
+            k = cache.key(scene.to_dict(), m, settings, fingerprint, code[m], seed)
             record = store.get(scene.name, m, k)
             if record is None:
-                seed = (params.seed, CONDITIONS.index(scene.condition), i, params.methods.index(m))
                 todo.append(Task(scene.to_dict(), m, seed, k))
             else:
                 records[(scene.name, m)] = record
@@ -110,17 +118,19 @@ def power_checks(params: DeployParams, line_rows: pd.DataFrame) -> dict:
     if len(floor):
         k = int(floor["strict_success"].sum())
         rate = k / len(floor)
+        ci = report.wilson(k, len(floor))
         out["line_floor"] = {
             "summary": (
                 f"the straight line without optimisation reaches strict success in {k} of "
-                f"{len(floor)} Generalisation I scenes ({rate:.0%}; at most "
-                f"{power.FLOOR_MAX:.0%} expected)"
+                f"{len(floor)} Generalisation I scenes ({rate:.0%}, 95% interval "
+                f"{ci[0]:.0%}-{ci[1]:.0%}; at most {power.FLOOR_MAX:.0%} expected)"
             ),
             "holds": rate <= power.FLOOR_MAX,
+            "shown": ci[1] <= power.FLOOR_MAX,  # the whole interval within the limit
             "scenes": len(floor),
             "strict_successes": k,
             "strict_rate": rate,
-            "strict_ci": report.wilson(k, len(floor)),
+            "strict_ci": ci,
         }
     if probe:
         im = power.immovable_line(probe)
@@ -170,22 +180,29 @@ def run(
     """Run every scene of `params`; write results.parquet, scenes.json, robot.json/.md/.png."""
     t0 = time.perf_counter()
     fold = Path(models_dir) / params.mode / f"fold_{params.fold}"
-    scenes = [
-        make_scene(c, params.seed, i) for c in params.conditions for i in range(params.scenes)
+    indexed = [
+        (i, make_scene(c, params.seed, i)) for c in params.conditions for i in range(params.scenes)
     ]
-    records, counts = sweep(scenes, params, fold, Path(cache_dir), quiet)
+    scenes = [s for _, s in indexed]
+    records, counts = sweep(indexed, params, fold, Path(cache_dir), quiet)
     order = [(s.name, m) for s in scenes for m in params.methods]
     df = pd.DataFrame([records[k]["row"] for k in order])
-    table, comparison = report.summarise(df)
+    table, comparison = report.summarise(df, params.budget_steps)
     checks = power_checks(params, df[df["method"] == "line"])
+    curves = report.anytime(df, params.budget_steps)
     result = {
         "params": params.model_dump(mode="json"),
         "models": str(fold),
         "definitions": DEFINITIONS,
+        "run": "full" if params.scenes >= report.PREREGISTERED_SCENES else "smoke",
         "table": table,
         "comparison": comparison,
+        "claims": report.claims(comparison),
+        "design": report.design(report.PREREGISTERED_SCENES),
         "power": checks,
+        "anytime": curves.to_dict(orient="records"),
         "paper": report.PAPER,
+        "sweep_cpu_s": float(df[["setup_cpu_s", "init_cpu_s", "opt_cpu_s"]].sum().sum()),
     }
     seconds = time.perf_counter() - t0
     out_dir, reports_dir = Path(out_dir), Path(reports_dir)
@@ -203,6 +220,10 @@ def run(
         f"{m}_strict": round(float(g["strict_success"].mean()), 4)
         for m, g in df.groupby("method", sort=False)
     }
+    with atomic_file(reports_dir / "robot_anytime.csv") as tmp:  # a DVC plot
+        curves.round(4).to_csv(tmp, index=False)
+    with atomic_file(reports_dir / "robot_anytime.png") as tmp:
+        report.plot_anytime(curves, tmp)
     with atomic_file(reports_dir / "robot_metrics.json") as tmp:  # `dvc metrics show`
         tmp.write_text(json.dumps(headline, indent=1, allow_nan=False) + "\n")
     timings.write(reports_dir, "deploy", {**counts, "seconds": seconds})

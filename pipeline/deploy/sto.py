@@ -13,8 +13,12 @@ each along its trajectory (`cost`), and updates the sequence:
 The noise is Gaussian per control point and actuator, `noise` of the half range for a point
 of `point_duration`, less for longer points, times a step size that shrinks after an
 iteration without improvement and grows back after one with. The search stops as soon as a
-rollout reaches `strict_success` (the cheapest such rollout is returned), after `iterations`,
-at `time_limit`, or after `patience` iterations without improvement.
+rollout reaches `strict_success` (the cheapest such rollout is returned), when the next
+iteration would exceed `budget_steps` (simulation steps over all rollouts, the initial one
+included: the same budget for every method, so a longer sequence gets fewer iterations),
+or after `patience` iterations without improvement. Both rules count in simulation, so the
+outcome does not depend on the machine; `wall_cap` [s] is only a far safety cap, and a run
+that reaches it says so (`capped`).
 """
 
 from __future__ import annotations
@@ -35,20 +39,20 @@ SOFTMAX_H = 10.0
 
 @dataclasses.dataclass(frozen=True)
 class StoParams:
-    """Attributes: samples per iteration, iterations, noise (fraction of each actuator's
-    half range for a point of `point_duration` [s]), the step size's grow and shrink factors
-    and floor, stop rules (patience in iterations, time_limit [s]), the update rule, the
-    cost weights and the rollout threads."""
+    """Attributes: samples per iteration, the budget in simulation steps, noise (fraction
+    of each actuator's half range for a point of `point_duration` [s]), the step size's grow
+    and shrink factors and floor, stop rules (patience in iterations; wall_cap [s], a safety
+    cap only), the update rule, the cost weights and the rollout threads."""
 
     samples: int = 16
-    iterations: int = 40
+    budget_steps: int = 240_000
     noise: float = 0.3
     point_duration: float = 0.5
     grow: float = 1.25
     shrink: float = 0.7
     min_step: float = 0.1
-    patience: int = 15
-    time_limit: float = 180.0
+    patience: int = 8
+    wall_cap: float = 1800.0
     update: str = "greedy"
     weights: cost.Weights = dataclasses.field(default_factory=cost.Weights)
     threads: int = 2
@@ -75,7 +79,11 @@ class StoResult:
     strict_success: bool  # the returned sequence's
     iterations: int
     rollouts: int
-    seconds: float
+    seconds: float  # wall-clock
+    cpu_seconds: float  # this process's CPU time (its rollout threads included)
+    steps: int  # simulation steps over every rollout
+    steps_to_success: int | None  # steps simulated up to the first strict success
+    capped: bool  # stopped by the wall-clock cap (then machine-dependent)
 
 
 class Roller:
@@ -124,8 +132,9 @@ def optimise(
     rng: np.random.Generator,
 ) -> StoResult:
     """Optimise from `init_points` (points, 9), each held for `steps` simulation steps."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     steps = np.asarray(steps, int)
+    per_rollout = int(steps.sum()) + problem.settle_steps
     roll = Roller(problem, params.threads, params.weights)
     durations = steps * world.TIMESTEP
     scale = (
@@ -139,12 +148,16 @@ def optimise(
     first = roll(best[None], steps)
     best_cost, success = float(first.cost[0]), bool(first.strict[0])
     history, stale, it, rollouts = [best_cost], 0, 0, 1
+    per_iteration = params.samples + (params.update == "softmax")  # + the averaged one
+    capped = False
     while (
         not success
-        and it < params.iterations
+        and (rollouts + per_iteration) * per_rollout <= params.budget_steps
         and stale < params.patience
-        and time.perf_counter() - t0 < params.time_limit
     ):
+        if time.perf_counter() - t0 >= params.wall_cap:
+            capped = True
+            break
         it += 1
         noise = rng.normal(size=(params.samples, *best.shape)) * (step_size * scale)
         candidates = np.clip(best[None] + noise, problem.ctrl_lo, problem.ctrl_hi)
@@ -172,7 +185,18 @@ def optimise(
         else:
             stale, step_size = stale + 1, max(params.min_step, step_size * params.shrink)
         history.append(best_cost)
-    return StoResult(best, history, success, it, rollouts, time.perf_counter() - t0)
+    return StoResult(
+        best,
+        history,
+        success,
+        it,
+        rollouts,
+        time.perf_counter() - t0,
+        time.process_time() - c0,
+        rollouts * per_rollout,
+        rollouts * per_rollout if success else None,
+        capped,
+    )
 
 
 @dataclasses.dataclass(frozen=True)

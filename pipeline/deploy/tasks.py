@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ class Task:
 
 def sto_params(settings: dict, threads: int) -> sto.StoParams:
     """The optimiser's parameters from a sweep's settings (deploy params)."""
-    names = {"samples", "iterations", "noise", "patience", "time_limit", "update"}
+    names = {"samples", "budget_steps", "noise", "patience", "wall_cap", "update"}
     return sto.StoParams(threads=threads, **{k: v for k, v in settings.items() if k in names})
 
 
@@ -57,7 +58,9 @@ def _models(blob: dict[str, bytes], fingerprint: str, mode: str):
 def run_task(task: Task, settings: dict, models: dict | None = None, threads: int = 1) -> dict:
     """Run `task`; the record the sweep caches: the result row and the control sequence."""
     scene = RobotScene.from_dict(task.scene)
+    c0 = time.process_time()
     problem, start = init.start_problem(scene)
+    c1 = time.process_time()
     if task.method == "hlp":
         model = _models(models["files"], models["fingerprint"], settings["mode"])
         initial = init.hlp(problem, model, quirks(settings["mode"]))
@@ -65,8 +68,11 @@ def run_task(task: Task, settings: dict, models: dict | None = None, threads: in
         initial = init.straight_line(problem)
     else:
         raise ValueError(f"method {task.method!r}; valid: {list(METHODS)}")
+    init_cpu = time.process_time() - c1
+    one_rollout = int(np.sum(initial.steps)) + problem.settle_steps
     if task.method == "line":
         points, history, iterations, rollouts, opt_s = initial.points, [], 0, 0, 0.0
+        opt_cpu, steps, capped = 0.0, one_rollout, False
     else:
         result = sto.optimise(
             problem,
@@ -77,8 +83,12 @@ def run_task(task: Task, settings: dict, models: dict | None = None, threads: in
         )
         points, history = result.points, result.cost_history
         iterations, rollouts, opt_s = result.iterations, result.rollouts, result.seconds
+        opt_cpu, steps, capped = result.cpu_seconds, result.steps, result.capped
     run = sto.execute(problem, points, initial.steps, threads=threads)
     o = run.outcome
+    # The line is judged on its one rollout; an optimised run's success is its optimiser's
+    # (the returned sequence rolled out again gives the same verdict: MuJoCo is deterministic).
+    to_success = steps if o.strict_success else None
     moved = np.linalg.norm(
         problem.object_positions(run.final_qpos)[:-1, :2]
         - problem.object_positions(problem.qpos0)[:-1, :2],
@@ -96,6 +106,13 @@ def run_task(task: Task, settings: dict, models: dict | None = None, threads: in
         "init_s": initial.seconds,
         "opt_s": opt_s,
         "total_s": initial.seconds + opt_s,
+        "init_cpu_s": init_cpu,
+        "opt_cpu_s": opt_cpu,
+        "setup_cpu_s": c1 - c0,
+        "steps": steps,
+        "steps_to_strict": to_success,
+        "step_cpu_us": 1e6 * opt_cpu / steps if opt_cpu > 0 else None,
+        "capped": capped,
         "iterations": iterations,
         "rollouts": rollouts,
         "segments": len(initial.steps),

@@ -1,9 +1,11 @@
 """logs/deploy.rrd: robot runs drawn over simulated time (timeline `sim_time`).
 
-MuJoCo's world frame is right-handed and z-up, as rerun's default: drawn as is. Per run:
-the table, the robot (base, arm chain, fingers), the obstacles and the target at their
-poses, the initial sequence's waypoints, the robot's contacts with objects as events (a
-marker and a log line at each onset), and the verdict (success, strict success and why).
+MuJoCo's world frame is right-handed and z-up, as rerun's default: drawn as is. Per run: the
+table; the robot's own geometry (every visible geom of the base, the arm's links, the hand and
+its fingers: MuJoCo's meshes, cylinders and boxes, each in its body's frame, the bodies moving
+by their poses); the obstacles and the target at their poses; the initial sequence's
+waypoints; the robot's contacts with objects as events (a marker and a log line at each
+onset); and the verdict (success, strict success and why).
 """
 
 from __future__ import annotations
@@ -21,8 +23,63 @@ from pipeline.deploy import world
 from pipeline.deploy.scenes import TARGET_HEIGHT, TARGET_RADIUS, RobotScene
 from pipeline.deploy.sto import Execution
 
-CHAIN = ("base", *(f"jaco_arm/b_{k}" for k in range(1, 7)), "jaco_arm/jaco_hand/hand")
-FINGERS = tuple(f"jaco_arm/jaco_hand/b_finger_tip_{k}" for k in range(1, 4))
+ROBOT_COLOUR = (70, 75, 85, 255)
+HAND_COLOUR = (40, 40, 45, 255)
+
+
+@dataclasses.dataclass(frozen=True)
+class Part:
+    """One visible robot geom in its body's frame: kind ('mesh' | 'cylinder' | 'box'),
+    vertices (n, 3) [m] and triangles (k, 3) of a mesh, or pos (3,), quat (x, y, z, w) and
+    size of a primitive (MuJoCo's: radius and half length, or half sizes)."""
+
+    body: str
+    kind: str
+    vertices: np.ndarray | None = None
+    triangles: np.ndarray | None = None
+    pos: np.ndarray | None = None
+    quat: np.ndarray | None = None
+    size: np.ndarray | None = None
+
+
+def robot_parts(model: mujoco.MjModel) -> list[Part]:
+    """Every visible geom of the robot (its base's subtree; groups 0-2: not the grasp
+    zones), in its body's frame."""
+    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
+    parts = []
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        if model.body_rootid[b] != base or model.geom_group[g] > 2:
+            continue
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b)
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, model.geom_quat[g])
+        rotation = rotation.reshape(3, 3)
+        kind = int(model.geom_type[g])
+        if kind == int(mujoco.mjtGeom.mjGEOM_MESH):
+            mesh = model.geom_dataid[g]
+            v0, nv = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            f0, nf = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
+            vertices = model.mesh_vert[v0 : v0 + nv] @ rotation.T + model.geom_pos[g]
+            parts.append(
+                Part(
+                    name,
+                    "mesh",
+                    vertices.astype(np.float32),
+                    model.mesh_face[f0 : f0 + nf].astype(np.uint32),
+                )
+            )
+        elif kind in (int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_BOX)):
+            parts.append(
+                Part(
+                    name,
+                    "cylinder" if kind == int(mujoco.mjtGeom.mjGEOM_CYLINDER) else "box",
+                    pos=model.geom_pos[g].copy(),
+                    quat=np.roll(model.geom_quat[g], -1),  # wxyz -> xyzw
+                    size=model.geom_size[g].copy(),
+                )
+            )
+    return parts
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,8 +88,9 @@ class DeployView:
 
     Attributes:
         time: simulated time [s], (n,).
-        arm: (n, k, 3) positions of the robot's chain, base to hand [m].
-        fingers: (n, 3, 3) finger tip positions [m].
+        parts: the robot's visible geoms (`robot_parts`).
+        bodies: body name -> (positions (n, 3) [m], quaternions (n, 4) w, x, y, z) of every
+            robot body that carries a part.
         objects: name -> (positions (n, 3) [m], quaternions (n, 4) w, x, y, z).
         waypoints: (m, 3) the initial sequence's end-effector waypoints [m]; labels (m,).
         contacts: (time [s], object, force [N]) at each onset of a robot-object contact.
@@ -41,8 +99,8 @@ class DeployView:
     name: str
     scene: RobotScene
     time: np.ndarray
-    arm: np.ndarray
-    fingers: np.ndarray
+    parts: list[Part]
+    bodies: dict[str, tuple[np.ndarray, np.ndarray]]
     objects: dict[str, tuple[np.ndarray, np.ndarray]]
     waypoints: np.ndarray
     labels: list[str]
@@ -79,8 +137,7 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
 
     row = record["row"]
-    chain = run.xpos[:, [body(n) for n in CHAIN]].copy()
-    chain[:, 0, 2] = world.BASE_HEIGHT  # the base body's origin is on the floor: draw its top
+    parts = robot_parts(model)
     objects = [o.name for o in scene.obstacles] + ["target"]
     info = (
         f"{scene.name} ({scene.condition}), {row['method'].upper()}: {verdict_text(row)}\n\n"
@@ -99,8 +156,11 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
         name=f"{scene.name}_{row['method']}",
         scene=scene,
         time=run.time,
-        arm=chain,
-        fingers=run.xpos[:, [body(n) for n in FINGERS]],
+        parts=parts,
+        bodies={
+            n: (run.xpos[:, body(n)], run.xquat[:, body(n)])
+            for n in dict.fromkeys(p.body for p in parts)
+        },
         objects={n: (run.xpos[:, body(n)], run.xquat[:, body(n)]) for n in objects},
         waypoints=np.asarray(record["waypoints"]),
         labels=list(record["labels"]),
@@ -118,7 +178,7 @@ def save(path: str | Path, views: list[DeployView]) -> None:
                 origin=f"deploy/{v.name}",
                 name=v.name,
                 eye_controls=rrb.EyeControls3D(
-                    position=(0.9, -0.8, 1.45), look_target=(0.0, 0.35, 0.75), eye_up=(0, 0, 1)
+                    position=(1.25, -1.1, 1.75), look_target=(0.0, 0.3, 0.75), eye_up=(0, 0, 1)
                 ),
             ),
             rrb.Vertical(
@@ -173,31 +233,41 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
 
 
 def _log_robot(rec: rr.RecordingStream, root: str, v: DeployView, index) -> None:
-    n = len(v.time)
-    rec.send_columns(
-        f"{root}/robot/arm",
-        indexes=index,
-        columns=rr.LineStrips3D.columns(
-            strips=list(v.arm), colors=np.tile(rerun_io.COLORS["arm"], (n, 1))
-        ),
-    )
-    rec.send_columns(
-        f"{root}/robot/base",
-        indexes=index,
-        columns=rr.Cylinders3D.columns(
-            centers=np.column_stack([v.arm[:, 0, :2], v.arm[:, 0, 2] / 2]),
-            lengths=v.arm[:, 0, 2],
-            radii=np.full(n, world.BASE_RADIUS),
-            colors=np.tile((90, 90, 90, 60), (n, 1)),
-        ),
-    )
-    hand = v.arm[:, -1]
-    strips = [[hand[k], tip] for k in range(n) for tip in v.fingers[k]]
-    rec.send_columns(
-        f"{root}/robot/fingers",
-        indexes=index,
-        columns=rr.LineStrips3D.columns(strips=strips).partition([3] * n),
-    )
+    """Each robot body as an entity whose transform follows the body's pose over time, its
+    geoms logged once in the body's frame."""
+    for name, (pos, quat) in v.bodies.items():
+        path = f"{root}/robot/{name.replace('/', '_')}"
+        rec.send_columns(
+            path,
+            indexes=index,
+            columns=rr.Transform3D.columns(translation=pos, quaternion=np.roll(quat, -1, axis=1)),
+        )
+        colour = HAND_COLOUR if "hand" in name else ROBOT_COLOUR
+        for k, part in enumerate(p for p in v.parts if p.body == name):
+            if part.kind == "mesh":
+                shape = rr.Mesh3D(
+                    vertex_positions=part.vertices,
+                    triangle_indices=part.triangles,
+                    albedo_factor=colour,
+                )
+            elif part.kind == "cylinder":
+                shape = rr.Cylinders3D(
+                    centers=[part.pos],
+                    quaternions=[part.quat],
+                    radii=[part.size[0]],
+                    lengths=[2 * part.size[1]],
+                    colors=[colour],
+                    fill_mode="solid",
+                )
+            else:
+                shape = rr.Boxes3D(
+                    centers=[part.pos],
+                    quaternions=[part.quat],
+                    half_sizes=[part.size],
+                    colors=[colour],
+                    fill_mode="solid",
+                )
+            rec.log(f"{path}/geom_{k}", shape, static=True)
 
 
 def _log_objects(rec: rr.RecordingStream, root: str, v: DeployView, index) -> None:

@@ -35,6 +35,10 @@ from pipeline.deploy.scenes import (
 )
 
 TIMESTEP = 0.005  # s
+# MuJoCo's sleeping: a tree at rest (an obstacle standing on the table) is skipped by
+# collision and the solver until something awake touches it. About 2x fewer CPU seconds a
+# step, the strict outcomes of the straight line unchanged on 30 scenes (docs/decisions.md).
+SLEEP = True
 BASE_HEIGHT = 0.85  # m, the arm's mount: 12 cm above the table top, its shoulder 39 cm
 BASE_RADIUS = 0.2  # m
 BASE_TOP = 0.62  # m: the base body rolls under the table top; a column carries the mount
@@ -257,8 +261,11 @@ def sensor_addresses(model: mujoco.MjModel, scene: RobotScene) -> tuple[np.ndarr
 
 
 def physics(scene: RobotScene) -> mjcf.Physics:
-    """A ready-to-step physics of the scene, the robot at HOME with its hand closed."""
+    """A ready-to-step physics of the scene, the robot at HOME with its hand closed, with
+    MuJoCo's sleeping on (`SLEEP`)."""
     phys = mjcf.Physics.from_mjcf_model(build(scene))
+    if SLEEP:
+        phys.model.ptr.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     set_robot(phys, HOME)
     return phys
 
