@@ -244,6 +244,11 @@ def _ci(ci, fmt="{:.2f}") -> str:
     return "" if not ci else " [" + ", ".join(fmt.format(x) for x in ci) + "]"
 
 
+def _ratio(r: dict) -> str:
+    """A paired time ratio with its interval (stats.time_ratio)."""
+    return "–" if r["ratio"] is None else f"{r['ratio']:.2f}{_ci(r['ci'])}"
+
+
 def markdown(report: dict) -> str:
     """The verdicts in words, then Tables II and III in the paper's layout (both success
     definitions, the paper's values beside), the paired comparison, the budgets, side
@@ -313,9 +318,6 @@ def markdown(report: dict) -> str:
         d = r["difference"]
         rs, rc, rb = r["steps_ratio"], r["cpu_ratio"], r["cpu_ratio_both_solved"]
 
-        def ratio(x):
-            return "–" if x["ratio"] is None else f"{x['ratio']:.2f}{_ci(x['ci'])}"
-
         points = [100 * x for x in r["difference_ci"]]
         p = "–" if r["mcnemar_p"] is None else f"{r['mcnemar_p']:.3g}"
         h = "–" if r["holm_p"] is None else f"{r['holm_p']:.3g}"
@@ -325,7 +327,7 @@ def markdown(report: dict) -> str:
         lines.append(
             f"| {c} | {r['scenes']} | {r['both']} | {r['a_only']} | {r['b_only']} | "
             f"{r['neither']} | {100 * d:+.0f}{_ci(points, '{:+.0f}')} | {p} | {h} | "
-            f"{ratio(rs)} | {ratio(rc)} | {ratio(rb)} (n {rb['scenes']}) | "
+            f"{_ratio(rs)} | {_ratio(rc)} | {_ratio(rb)} (n {rb['scenes']}) | "
             f"{verdict} |"
         )
     power = report.get("design", {})
@@ -356,19 +358,10 @@ def markdown(report: dict) -> str:
         + " | median steps to strict | CPU us / step | runs capped |",
         "|---|---|" + "---|" * (len(_budget_marks(budget)) + 3),
     ]
-    curves = report.get("anytime", [])
+    shares = _shares_at(report, _budget_marks(budget))
     for c, methods in t.items():
         for m, r in methods.items():
-            marks = []
-            for b in _budget_marks(budget):
-                share = [
-                    x["share"]
-                    for x in curves
-                    if x["condition"] == c
-                    and x["method"] == m
-                    and abs(x["budget_ksteps"] * 1000 - b) < 1
-                ]
-                marks.append(_pct(share[0]) if share else "–")
+            marks = [_pct(x) for x in shares.get((c, m), [None] * len(_budget_marks(budget)))]
             med = r["steps_to_strict_median"]
             us = r["step_cpu_us"]
             lines.append(
@@ -411,26 +404,25 @@ def markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _shares_at(report: dict, budgets: list[int]) -> dict[tuple[str, str], list[float | None]]:
+    """{(condition, method): the anytime share solved at each of `budgets` [steps]} (None
+    where the curve has no point at that budget)."""
+    at = {
+        (x["condition"], x["method"], round(x["budget_ksteps"] * 1000)): x["share"]
+        for x in report.get("anytime", [])
+    }
+    curves = dict.fromkeys((c, m) for c, m, _ in at)
+    return {(c, m): [at.get((c, m, round(b))) for b in budgets] for c, m in curves}
+
+
 def _still_rising(report: dict, at_least: float = 0.05) -> list[str]:
     """'+7 points (STO, generalisation_1)' for every curve that rose by `at_least` or more
     over the last quarter of the budget."""
     budget = report["params"]["budget_steps"]
     out = []
-    for x in report.get("anytime", []):
-        if abs(x["budget_ksteps"] * 1000 - budget) > 1:
-            continue
-        start = [
-            y["share"]
-            for y in report["anytime"]
-            if y["condition"] == x["condition"]
-            and y["method"] == x["method"]
-            and abs(y["budget_ksteps"] * 1000 - 3 * budget / 4) < 1
-        ]
-        if start and x["share"] - start[0] >= at_least:
-            out.append(
-                f"{100 * (x['share'] - start[0]):+.0f} points ({x['method'].upper()}, "
-                f"{x['condition']})"
-            )
+    for (c, m), (start, end) in _shares_at(report, [3 * budget / 4, budget]).items():
+        if start is not None and end is not None and end - start >= at_least:
+            out.append(f"{100 * (end - start):+.0f} points ({m.upper()}, {c})")
     return out
 
 

@@ -60,37 +60,35 @@ def mcnemar_power(
 ) -> float:
     """The probability that McNemar's exact test at `alpha` rejects with n paired scenes,
     when a scene is 'a only' with probability p_a_only and 'b only' with p_b_only
-    (simulated, seeded)."""
+    (simulated, seeded; each distinct pair of discordant counts is tested once)."""
     rng = np.random.default_rng(SEED)
     draws = rng.multinomial(n, [p_a_only, p_b_only, 1 - p_a_only - p_b_only], size=sims)
-    reject = 0
-    for x, y, _ in draws:
-        if x + y and stats.binomtest(int(x), int(x + y)).pvalue < alpha:
-            reject += 1
-    return reject / sims
+    pairs, which = np.unique(draws[:, :2], axis=0, return_inverse=True)
+    rejects = np.array(
+        [x + y > 0 and stats.binomtest(int(x), int(x + y)).pvalue < alpha for x, y in pairs]
+    )
+    return float(rejects[which.ravel()].mean())
 
 
-def bootstrap_mean(x: np.ndarray, level: float = 0.95) -> list[float] | None:
-    """Percentile bootstrap interval of a mean (None below 2 values): inside the data's
-    range, unlike a t interval on a few skewed times."""
-    x = np.asarray(x, float)
-    if len(x) < 2:
-        return None
+def _percentile_interval(x: np.ndarray, level: float) -> list[float]:
+    """Percentile bootstrap interval (BOOTSTRAP resamples, seeded) of the mean of x (n,)."""
     rng = np.random.default_rng(SEED)
     means = x[rng.integers(0, len(x), size=(BOOTSTRAP, len(x)))].mean(axis=1)
     q = (1 - level) / 2
     return [float(np.quantile(means, q)), float(np.quantile(means, 1 - q))]
 
 
+def bootstrap_mean(x: np.ndarray, level: float = 0.95) -> list[float] | None:
+    """Percentile bootstrap interval of a mean (None below 2 values): inside the data's
+    range, unlike a t interval on a few skewed times."""
+    x = np.asarray(x, float)
+    return _percentile_interval(x, level) if len(x) >= 2 else None
+
+
 def bootstrap_difference(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> list[float]:
     """Percentile bootstrap interval (over scenes) of the paired difference of rates a - b."""
     d = np.asarray(a, float) - np.asarray(b, float)
-    if not len(d):
-        return [float("nan"), float("nan")]
-    rng = np.random.default_rng(SEED)
-    means = d[rng.integers(0, len(d), size=(BOOTSTRAP, len(d)))].mean(axis=1)
-    q = (1 - level) / 2
-    return [float(np.quantile(means, q)), float(np.quantile(means, 1 - q))]
+    return _percentile_interval(d, level) if len(d) else [float("nan"), float("nan")]
 
 
 def time_ratio(t_a: np.ndarray, t_b: np.ndarray, level: float = 0.95) -> dict:
@@ -100,14 +98,11 @@ def time_ratio(t_a: np.ndarray, t_b: np.ndarray, level: float = 0.95) -> dict:
     log = np.log(np.asarray(t_a, float)) - np.log(np.asarray(t_b, float))
     if not len(log):
         return {"scenes": 0, "ratio": None, "median_ratio": None, "ci": None}
-    rng = np.random.default_rng(SEED)
-    means = log[rng.integers(0, len(log), size=(BOOTSTRAP, len(log)))].mean(axis=1)
-    q = (1 - level) / 2
     return {
         "scenes": len(log),
         "ratio": float(np.exp(log.mean())),
         "median_ratio": float(np.exp(np.median(log))),
-        "ci": [float(np.exp(np.quantile(means, q))), float(np.exp(np.quantile(means, 1 - q)))],
+        "ci": [float(np.exp(x)) for x in _percentile_interval(log, level)],
         "level": level,
     }
 
