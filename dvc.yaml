@@ -174,8 +174,9 @@ stages:
     outs:
     - selectors
   curve:
-    cmd: hlp curve --ingest data/ingested --segmented data/segmented --models models --out data/curve --reports reports
+    cmd: hlp curve --ingest data/ingested --segmented data/segmented --models models --selectors selectors --out data/curve --reports reports
     deps:
+    - selectors
     - data/ingested/trials.parquet
     - data/ingested/frames
     - data/ingested/objects.parquet

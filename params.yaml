@@ -46,6 +46,10 @@ train:
   # capped: the general mode's ~83k-row fits take ~40 s each (docs/decisions.md, "Train")
   path_max_rows:
     general: 20000
+  # Ra's training rows per split, capped in the modes listed here: the general mode's
+  # ~6,800-row GP fits take ~6 s each, ~2 s at 4,000 (docs/decisions.md, "The main job's time")
+  arm_max_rows:
+    general: 4000
   # The blocks whose demos the general mode's learners learn from (Table I's modes, reference
   # and corrected, learn from the structured block only, the paper's protocol).
   general_blocks:

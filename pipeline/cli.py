@@ -133,6 +133,7 @@ def _curve(args: argparse.Namespace) -> int:
         args.out,
         args.reports,
         args.quiet,
+        args.selectors,
     )
     for p in report["points"]:
         print(
@@ -378,6 +379,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
     p.add_argument("--segmented", default="data/segmented", help="segment output folder")
     p.add_argument("--models", default="models", help="train output folder (its splits)")
+    p.add_argument(
+        "--selectors",
+        default=None,
+        help="select output folder: a point of a whole fold uses its learners and selector",
+    )
     p.add_argument("--out", default="data/curve", help="points folder (replaced atomically)")
     p.add_argument("--reports", default="reports", help="where learning_curve.* go")
     p.add_argument(
@@ -508,7 +514,7 @@ _INPUTS = {
     "select": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
                ("models", "--models", "train")),
     "curve": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
-              ("models", "--models", "train")),
+              ("models", "--models", "train"), ("selectors", "--selectors", "select")),
     "evaluate": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
                  ("models", "--models", "train"), ("selectors", "--selectors", "select")),
     "plan": (("models", "--models", None), ("selector", "--selector", None)),

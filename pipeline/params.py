@@ -130,6 +130,8 @@ class TrainParams(_Section):
         mc_splits: Monte-Carlo validation splits per learner.
         path_max_rows: per mode, a cap on the weighted training rows of Cc; a mode not
             listed trains it on all of them (docs/decisions.md, "Train").
+        arm_max_rows: per mode, a cap on the training rows of each Ra split (a random part
+            of its 80%; validation keeps its 20%); a mode not listed fits on all of them.
         general_blocks: the blocks whose demos the `general` mode's learners learn from
             (Table I keeps the paper's protocol: reference and corrected learn from the
             structured block only).
@@ -148,6 +150,7 @@ class TrainParams(_Section):
     seed: NonNegative = 1
     mc_splits: Count = 5
     path_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]] = {}
+    arm_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]] = {}
     general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)] = BLOCK_NAMES
     gp_active_set: Count = 1000
     workers: Workers = 2

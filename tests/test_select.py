@@ -228,6 +228,21 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     assert cal["participants"] == cal["participants_left_out"] > 0
     assert (tmp_path / "reports" / "calibration_corrected.png").stat().st_size > 0
 
+    # A learning-curve point of a whole fold is that fold: its learners and selector, planned
+    # (not trained again), so it scores what evaluate scores.
+    from pipeline.params import CurveParams
+    from pipeline.select.curve import run as curve
+
+    args = (sample_ingest, sample_segment, sample_models, tmp_path / "curve", tmp_path / "r")
+    curve(CurveParams(sizes=(4,), draws=2), train, params, *args, True, out)
+    points = pd.read_parquet(tmp_path / "curve" / "points.parquet")
+    assert len(points) == 4 and sorted(points["fold"].unique()) == [0, 1]
+    names = {"least collision": "hlp", "learned": "hlp_learned"}
+    for _, p in points.iterrows():
+        mine = trials[(trials["fold"] == p["fold"]) & (trials["method"] == names[p["selection"]])]
+        mine = mine[mine["mode"] == "corrected"]
+        assert p["trials"] == len(mine) and p["s_hlp"] == pytest.approx(mine["s_hlp"].mean())
+
 
 def test_learning_curve_on_the_sample(sample_ingest, sample_segment, sample_models, tmp_path):
     from pipeline.params import CurveParams

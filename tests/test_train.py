@@ -87,6 +87,17 @@ def test_subsample_keeps_the_class_balance():
     assert capped.sum() == 400 and capped[y == 1].sum() == capped[y == 0].sum() == 200
 
 
+def test_an_arm_cap_trains_on_part_of_the_same_80_percent():
+    y = np.arange(1000.0)
+    full = L.draw_splits("arm", y, np.random.default_rng(3), False, 3)
+    capped = L.draw_splits("arm", y, np.random.default_rng(3), False, 3, max_rows=300)
+    for f, c in zip(full, capped, strict=True):
+        assert f.w_train.sum() == 800 and c.w_train.sum() == 300
+        assert (c.w_train <= f.w_train).all()  # a part of the uncapped split's training rows
+        assert np.array_equal(c.w_val, f.w_val) and f.seed == c.seed  # the same validation
+        assert not (f.w_train * f.w_val).any()
+
+
 def test_best_model_selection():
     # Intersection of the top 3 by total, positive, negative accuracy.
     assert (

@@ -23,6 +23,7 @@ the arm configuration error.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -176,10 +177,26 @@ def _layout_demos(ingest_dir, seg_dir, mode: str, participant: str):
 
 
 def test_demos(ingest_dir, seg_dir, mode: str, participants):
-    """Every segmented demo of `participants` in `mode`, as `TestDemo`s, in trial order."""
-    demos = _layout_demos if quirks(mode).general_layout else _two_row_demos
+    """Every segmented demo of `participants` in `mode`, as `TestDemo`s, in trial order.
+
+    A process keeps the latest participants' demos (`_participant_demos`): the select and
+    curve stages plan each participant in many tasks, and building a participant's demos
+    from the ingest tables (the general mode's segmenting them again) costs 0.3-1 s.
+    """
+    stamp = tuple(
+        (f.stat().st_mtime_ns, f.stat().st_size)
+        for f in (Path(seg_dir) / mode / "demos.parquet", Path(ingest_dir) / "trials.parquet")
+    )
     for p in participants:
-        yield from demos(ingest_dir, seg_dir, mode, p)
+        yield from _participant_demos(str(ingest_dir), str(seg_dir), mode, p, stamp)
+
+
+@functools.lru_cache(maxsize=32)
+def _participant_demos(ingest_dir: str, seg_dir: str, mode: str, participant: str, stamp):
+    """One participant's `TestDemo`s; `stamp` (the input tables' mtimes and sizes) keys the
+    cache, so a rewritten input is read again."""
+    demos = _layout_demos if quirks(mode).general_layout else _two_row_demos
+    return tuple(demos(ingest_dir, seg_dir, mode, participant))
 
 
 def score(demo: TestDemo, choices: Choices, moved) -> dict:

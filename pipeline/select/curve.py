@@ -5,7 +5,9 @@ Each point (size n, draw d) tests on fold f = d mod folds's test participants. I
 that fold's training participants (seeded by size and draw), trains the five learners on
 them with the train stage's recipe, trains a selector on nested inner groups of the same n
 (`select.run.group_candidates`), and plans the test participants' demos with both
-selections (`evaluate.planning.evaluate_fold`).
+selections (`evaluate.planning.evaluate_fold`). A point of all the fold's training
+participants is the fold itself: the train stage's learners and the select stage's selector
+of fold f (the same recipe on the same people), planned, not trained again.
 
 Outputs: `<out>/points.parquet` (one row per point and selection), `<reports>/learning_curve.csv`
 (a DVC plot), `.json` and `.png`.
@@ -47,10 +49,19 @@ def curve_point(
     seed: int,
     train: TrainParams,
     select: SelectParams,
+    models_dir: str | None = None,
+    selectors_dir: str | None = None,
 ) -> list[dict]:
-    """One point: rows (size, draw, fold, selection, s_HLP over the test trials)."""
+    """One point: rows (size, draw, fold, selection, s_HLP over the test trials).
+
+    With `models_dir` and `selectors_dir` (the train and select stages' outputs), a point of
+    the whole pool plans with fold `fold`'s own learners and selector.
+    """
     rng = np.random.default_rng([seed, size, draw])
     people = sorted(str(p) for p in rng.choice(sorted(pool), size, replace=False))
+    if _whole_fold(size, pool, mode, fold, selectors_dir) and models_dir is not None:
+        args = (ingest_dir, seg_dir, str(models_dir), mode, fold, test, str(selectors_dir))
+        return _rows(size, draw, fold, people, pd.DataFrame(evaluate_fold(*args)))
     point = 2000 + 100 * size + draw  # its own random stream (train.fold.fold_seed)
     with tempfile.TemporaryDirectory(prefix="hlp-curve-") as tmp:
         models, selectors = Path(tmp) / "models", Path(tmp) / "selectors"
@@ -69,6 +80,19 @@ def curve_point(
         trials = pd.DataFrame(
             evaluate_fold(ingest_dir, seg_dir, str(models), mode, point, test, str(selectors))
         )
+    return _rows(size, draw, fold, people, trials)
+
+
+def _whole_fold(size: int, pool, mode: str, fold: int, selectors_dir) -> bool:
+    """Whether a point is fold `fold` itself: all its training participants, and the select
+    stage made that fold's selector."""
+    if selectors_dir is None or size != len(pool):
+        return False
+    return (Path(selectors_dir) / mode / f"fold_{fold}" / S.ELEMENTS).exists()
+
+
+def _rows(size: int, draw: int, fold: int, people: list[str], trials: pd.DataFrame) -> list[dict]:
+    """A point's rows: s_HLP of each selection over its test trials."""
     return [
         {
             "size": size,
@@ -84,7 +108,7 @@ def curve_point(
     ]
 
 
-@claims("curve", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))
+@claims("curve", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir", "selectors_dir"))
 def run(
     params: CurveParams,
     train: TrainParams,
@@ -95,8 +119,12 @@ def run(
     out_dir,
     reports_dir,
     quiet: bool = False,
+    selectors_dir=None,
 ) -> dict:
-    """Every (size, draw) point in parallel; the points table, the curve's report and plot."""
+    """Every (size, draw) point in parallel; the points table, the curve's report and plot.
+
+    `selectors_dir` (the select stage's output): the points of a whole fold use that fold's
+    trained learners and selector (`curve_point`)."""
     splits, folds = read_splits(models_dir)
     jobs, skipped = [], []
     for size in params.sizes:
@@ -108,9 +136,13 @@ def run(
                 continue
             test = fold_participants(splits, fold, "test")
             where = (str(ingest_dir), str(seg_dir), params.mode)
-            jobs.append((*where, size, draw, fold, pool, test, params.seed, train, select))
+            stages = (str(models_dir), None if selectors_dir is None else str(selectors_dir))
+            jobs.append((*where, size, draw, fold, pool, test, params.seed, train, select, *stages))
     if not jobs:
         raise SourceError(f"no curve size fits the folds' training participants {params.sizes}")
+    # the longest first (a point trains in time growing with its size; a whole fold is only
+    # planned), so that the last points to finish are short ones
+    jobs.sort(key=lambda j: 0 if _whole_fold(j[3], j[6], j[2], j[5], selectors_dir) else -j[3])
     rows = []
     for _, point in parallel.run_tasks(
         curve_point, jobs, workers=params.workers, desc="curve", unit="point", quiet=quiet

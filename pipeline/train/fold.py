@@ -72,7 +72,8 @@ def fold_fits(seg_dir, mode: str, fold: int, participants, params: TrainParams) 
         else:
             targets = {learner: df["label"].to_numpy()}
         kind = {"arm": "arm", "direction": "direction"}.get(learner, "binary")
-        cap = params.path_max_rows.get(mode) if learner == "path" else None
+        caps = {"path": params.path_max_rows, "arm": params.arm_max_rows}
+        cap = caps[learner].get(mode) if learner in caps else None
         for name, y in targets.items():
             splits = L.draw_splits(kind, y, rng, leaky, params.mc_splits, cap)
             fits += [

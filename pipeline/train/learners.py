@@ -147,13 +147,19 @@ class Split:
 def draw_splits(
     kind: str, y, rng, leaky: bool, n_splits: int, max_rows: int | None = None
 ) -> list[Split]:
-    """The random draws of one learner's splits, in the order the recipe makes them."""
+    """The random draws of one learner's splits, in the order the recipe makes them.
+
+    `max_rows` caps the training rows: a binary split's weighted rows (`sampling.subsample`),
+    an arm split's rows (the first `max_rows` of its random 80%, no further draw).
+    """
     if kind == "arm":  # §7.4: 5 random 80/20 splits
         out = []
         for _ in range(n_splits):
-            train = np.zeros(len(y))
-            train[rng.choice(len(y), int(np.round(0.8 * len(y))), replace=False)] = 1.0
-            out.append(Split(kind, train, 1.0 - train, int(rng.integers(2**31))))
+            picked = rng.choice(len(y), int(np.round(0.8 * len(y))), replace=False)
+            train, val = np.zeros(len(y)), np.ones(len(y))
+            train[picked[:max_rows]] = 1.0
+            val[picked] = 0.0
+            out.append(Split(kind, train, val, int(rng.integers(2**31))))
         return out
     stratified = kind == "binary"
     counts = sampling.oversample_counts(y, rng) if leaky else None
