@@ -97,7 +97,7 @@ deploy:
     - generalisation_2_9
   # Scenes per condition: the first ones of the seeded sequence (the paper used 100: see the
   # README for the full sweep and how to run it on a Ray cluster).
-  scenes: 6
+  scenes: 3
   seed: 7
   # Whose models plan HLP's initialisation.
   mode: corrected
