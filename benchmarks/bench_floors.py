@@ -21,7 +21,6 @@ import argparse
 import collections
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 from pipeline import parallel
@@ -30,7 +29,7 @@ from pipeline.params import CurveParams, SegmentParams, SelectParams, TrainParam
 from pipeline.train import learners as L
 from pipeline.train import selector as S
 from pipeline.train.adapter import TrainedModels
-from pipeline.train.fold import fold_fits, train_fold
+from pipeline.train.fold import fold_fits, run_fit, train_fold
 from pipeline.train.splits import fold_participants, read_splits
 
 INGEST, SEGMENTED, MODELS = "data/ingested", "data/segmented", "models"
@@ -39,9 +38,7 @@ INGEST, SEGMENTED, MODELS = "data/ingested", "data/segmented", "models"
 def _timed_fit(fit) -> tuple[str, str, float]:
     """(mode, model name, CPU s) of one fit, run as the train stage runs it."""
     t0 = time.process_time()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        L.fit_split(fit.x, fit.y, fit.split, fit.active_set)
+    run_fit(fit)
     return fit.mode, fit.name, time.process_time() - t0
 
 
@@ -71,7 +68,8 @@ def train_floor(train: TrainParams, modes, cores: int) -> None:
 
 def select_floor(train: TrainParams, select: SelectParams, cores: int) -> None:
     splits, folds = read_splits(MODELS)
-    groups = S.inner_groups(fold_participants(splits, 0, "train"), select.inner_groups, 1, 0)
+    pool = fold_participants(splits, 0, "train")
+    groups = S.inner_groups(pool, select.inner_groups, select.seed, 0)
     _, held, rest = next(iter(S.held_out(groups)))
     inner = train.model_copy(update={"mc_splits": select.inner_mc_splits, "workers": 1})
     total_fit = total_plan = 0.0
@@ -106,7 +104,8 @@ def curve_point_parts(train: TrainParams, select: SelectParams, size: int, cores
         train_fold(SEGMENTED, tmp, curve.mode, 2000, pool, one)
         fit = time.process_time() - t0
         inner_fit = inner_plan = 0.0
-        for _, held, rest in S.held_out(S.inner_groups(pool, select.inner_groups, 1, 2000)):
+        groups = S.inner_groups(pool, select.inner_groups, select.seed, 2000)
+        for _, held, rest in S.held_out(groups):
             with tempfile.TemporaryDirectory(prefix="hlp-floor-") as sub:
                 t0 = time.process_time()
                 train_fold(SEGMENTED, sub, curve.mode, 3000, rest, inner)

@@ -183,10 +183,8 @@ def test_demos(ingest_dir, seg_dir, mode: str, participants):
     curve stages plan each participant in many tasks, and building a participant's demos
     from the ingest tables (the general mode's segmenting them again) costs 0.3-1 s.
     """
-    stamp = tuple(
-        (f.stat().st_mtime_ns, f.stat().st_size)
-        for f in (Path(seg_dir) / mode / "demos.parquet", Path(ingest_dir) / "trials.parquet")
-    )
+    inputs = (Path(seg_dir) / mode / "demos.parquet", Path(ingest_dir) / "trials.parquet")
+    stamp = tuple((s.st_mtime_ns, s.st_size) for s in map(Path.stat, inputs))
     for p in participants:
         yield from _participant_demos(str(ingest_dir), str(seg_dir), mode, p, stamp)
 

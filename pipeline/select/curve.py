@@ -54,13 +54,13 @@ def curve_point(
 ) -> list[dict]:
     """One point: rows (size, draw, fold, selection, s_HLP over the test trials).
 
-    With `models_dir` and `selectors_dir` (the train and select stages' outputs), a point of
-    the whole pool plans with fold `fold`'s own learners and selector.
+    Given `models_dir` and `selectors_dir` (the train and select stages' outputs, for a point
+    of the whole pool: `_whole_fold`), it plans with fold `fold`'s own learners and selector.
     """
     rng = np.random.default_rng([seed, size, draw])
     people = sorted(str(p) for p in rng.choice(sorted(pool), size, replace=False))
-    if _whole_fold(size, pool, mode, fold, selectors_dir) and models_dir is not None:
-        args = (ingest_dir, seg_dir, str(models_dir), mode, fold, test, str(selectors_dir))
+    if selectors_dir is not None:
+        args = (ingest_dir, seg_dir, models_dir, mode, fold, test, selectors_dir)
         return _rows(size, draw, fold, people, pd.DataFrame(evaluate_fold(*args)))
     point = 2000 + 100 * size + draw  # its own random stream (train.fold.fold_seed)
     with tempfile.TemporaryDirectory(prefix="hlp-curve-") as tmp:
@@ -136,13 +136,14 @@ def run(
                 continue
             test = fold_participants(splits, fold, "test")
             where = (str(ingest_dir), str(seg_dir), params.mode)
-            stages = (str(models_dir), None if selectors_dir is None else str(selectors_dir))
+            whole = _whole_fold(size, pool, params.mode, fold, selectors_dir)
+            stages = (str(models_dir), str(selectors_dir)) if whole else (None, None)
             jobs.append((*where, size, draw, fold, pool, test, params.seed, train, select, *stages))
     if not jobs:
         raise SourceError(f"no curve size fits the folds' training participants {params.sizes}")
-    # the longest first (a point trains in time growing with its size; a whole fold is only
-    # planned), so that the last points to finish are short ones
-    jobs.sort(key=lambda j: 0 if _whole_fold(j[3], j[6], j[2], j[5], selectors_dir) else -j[3])
+    # the longest first (a point trains in time growing with its size; a whole fold, given
+    # its stages' folders, is only planned), so that the last points to finish are short ones
+    jobs.sort(key=lambda job: 0 if job[-1] is not None else -job[3])
     rows = []
     for _, point in parallel.run_tasks(
         curve_point, jobs, workers=params.workers, desc="curve", unit="point", quiet=quiet
