@@ -212,3 +212,25 @@ def test_merged_duplicates_train_the_same_svm():
     np.testing.assert_allclose(
         merged.decision_function(grid), apart.decision_function(grid), atol=2e-3
     )
+
+
+def test_predicting_distinct_rows_gives_every_rows_answer():
+    """A validation split predicted one distinct row at a time, answers copied to repeats:
+    the answers of predicting every row, for the binary and the direction learners."""
+    rng = np.random.default_rng(7)
+    base = rng.normal(size=(30, 3))
+    x = base[rng.integers(0, 30, 400)]
+    y = (x[:, 0] + 0.3 * rng.normal(size=400) > 0).astype(int)
+    w = np.ones(400)
+    labels = np.array(list("ABC"))[rng.integers(0, 3, 400)]
+    for model, target in (
+        (L.fit_weighted(L.binary_svm(), x, y, w), y),
+        (
+            L.fit_weighted(L.SVC(kernel="linear", decision_function_shape="ovo"), x, labels, w),
+            labels,
+        ),
+    ):
+        query = x[rng.permutation(400)]
+        distinct = L.predict_distinct(model, query)
+        np.testing.assert_array_equal(distinct, model.predict(query))
+        assert distinct.dtype == target.dtype and len(np.unique(query, axis=0)) < len(query)

@@ -109,6 +109,15 @@ def fit_weighted(model: Pipeline | SVC, x: np.ndarray, y: np.ndarray, w: np.ndar
     return model.fit(x, y, sample_weight=w)
 
 
+def predict_distinct(model, x: np.ndarray) -> np.ndarray:
+    """`model.predict(x)`, each distinct row predicted once and its answer copied to its
+    repeats: the same answers (libsvm predicts every row on its own), in time proportional
+    to the distinct rows. About half of a Cc validation split's rows are repeats, and
+    predicting them was a third of a Cc fit's time."""
+    rows, inverse = np.unique(x, axis=0, return_inverse=True)
+    return model.predict(rows)[inverse.reshape(-1)]
+
+
 def _weighted_accuracy(pred, y, w) -> float:
     return float(np.sum(w * (pred == y)) / np.sum(w)) if np.sum(w) > 0 else float("nan")
 
@@ -189,10 +198,10 @@ def fit_split(x: np.ndarray, y: np.ndarray, split: Split, active_set: int = 1000
         model = fit_weighted(
             SVC(kernel="linear", C=1.0, decision_function_shape="ovo"), x, y, split.w_train
         )
-        total = _weighted_accuracy(model.predict(x[val]), y[val], split.w_val[val])
+        total = _weighted_accuracy(predict_distinct(model, x[val]), y[val], split.w_val[val])
         return model, {"total": total, "train_rows": int((split.w_train > 0).sum())}
     model = fit_weighted(binary_svm(), x, y, split.w_train)
-    pred = model.predict(x[val])
+    pred = predict_distinct(model, x[val])
     yv, wv = y[val], split.w_val[val]
     return model, {
         "total": _weighted_accuracy(pred, yv, wv),
