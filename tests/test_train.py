@@ -234,3 +234,23 @@ def test_predicting_distinct_rows_gives_every_rows_answer():
         distinct = L.predict_distinct(model, query)
         np.testing.assert_array_equal(distinct, model.predict(query))
         assert distinct.dtype == target.dtype and len(np.unique(query, axis=0)) < len(query)
+
+
+def test_an_arm_row_asked_again_gets_the_same_numbers(sample_models):
+    """Ra's answers kept per row: a repeated row, in the same call or a later one, gets
+    exactly what a one-row prediction of a fresh model gives."""
+    from pipeline.train.adapter import TrainedModels
+
+    folder = sample_models / "corrected" / "fold_0"
+    kept, fresh = TrainedModels(folder), TrainedModels(folder)
+    rng = np.random.default_rng(3)
+    configs, dists = rng.uniform(0, 1.5, (6, 2)), rng.uniform(-0.3, 0.3, (6, 2))
+    blocks = [L.DIRECTIONS[i] for i in rng.integers(0, len(L.DIRECTIONS), 6)]
+    pick = [0, 1, 0, 2, 1, 0]  # repeats within one call
+    first = kept.arm_batch(configs[pick], dists[pick], [blocks[i] for i in pick])
+    again = kept.arm_batch(configs, dists, blocks)
+    expected = np.array(
+        [fresh.arm(c, d, b) for c, d, b in zip(configs, dists, blocks, strict=True)]
+    )
+    assert np.array_equal(first, expected[pick]) and np.array_equal(again, expected)
+    assert len(kept._arms) == 6

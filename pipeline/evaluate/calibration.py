@@ -17,63 +17,36 @@ import numpy as np
 import pandas as pd
 
 from pipeline.core import calibration as C
-from pipeline.core.modes import quirks
-from pipeline.core.planner import plan
-from pipeline.evaluate.planning import element_agreements, test_demos
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.selector import LearnedSelector
+from pipeline.evaluate.planning import element_agreements
 
 KS = (0, 1, 2, 5, 10, 20, 40)  # calibration demos per person
 DRAWS = 5  # shuffles of each person's demos
 SEED = 1
 
 
-def candidates(
-    ingest_dir: str,
-    seg_dir: str,
-    models_dir: str,
-    selectors_dir: str,
-    mode: str,
-    fold: int,
-    participants: list[str],
-) -> list[dict]:
-    """Every candidate path of every demo of `participants`, planned by the fold's models
-    (`planning.planned_candidates`): its learned-selector score, the obstacles it moves and
-    its s_HLP against the person."""
-    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode, fold, participants)
-    selector = LearnedSelector(
-        Path(selectors_dir) / mode / f"fold_{fold}", mode, fold, participants
+def candidate_rows(fold: int, demo, result, selector) -> list[dict]:
+    """Every candidate path of one demo planned with the learned selection (`result`, its
+    `plan`, as `planning.evaluate_fold` makes it): its learned-selector score, the obstacles
+    it moves and its s_HLP against the person."""
+    opts = result.options
+    scores = [np.round(selector.score(f), 12) if len(f) else np.zeros(0) for f in opts.features]
+    agree = element_agreements(demo, opts.rows)
+    # the paths the selection chooses among: every combination, or the paper's candidates
+    paths = (
+        itertools.product(*map(range, map(len, opts.rows))) if selector.wide else opts.paper_paths
     )
-    q = quirks(mode)
-    rows = []
-    for demo in test_demos(ingest_dir, seg_dir, mode, participants):
-        result = plan(
-            demo.scene, models, demo.lengths, demo.config, demo.joints, q, selector=selector
-        )
-        opts = result.options
-        scores = [np.round(selector.score(f), 12) if len(f) else np.zeros(0) for f in opts.features]
-        agree = element_agreements(demo, opts.rows)
-        # the paths the selection chooses among: every combination, or the paper's candidates
-        paths = (
-            itertools.product(*map(range, map(len, opts.rows)))
-            if selector.wide
-            else (opts.paper_paths)
-        )
-        for k, path in enumerate(paths):
-            rows.append(
-                {
-                    "fold": fold,
-                    "participant": demo.participant,
-                    "trial": demo.trial,
-                    "candidate": k,
-                    "score": float(sum(scores[r][i] for r, i in enumerate(path))),
-                    "objects": sum(opts.rows[r][i].kind == "object" for r, i in enumerate(path)),
-                    "s_hlp": float(np.mean([agree[r][i] for r, i in enumerate(path)]))
-                    if path
-                    else 1.0,
-                }
-            )
-    return rows
+    return [
+        {
+            "fold": fold,
+            "participant": demo.participant,
+            "trial": demo.trial,
+            "candidate": k,
+            "score": float(sum(scores[r][i] for r, i in enumerate(path))),
+            "objects": sum(opts.rows[r][i].kind == "object" for r, i in enumerate(path)),
+            "s_hlp": float(np.mean([agree[r][i] for r, i in enumerate(path)])) if path else 1.0,
+        }
+        for k, path in enumerate(paths)
+    ]
 
 
 def _arrays(df: pd.DataFrame):

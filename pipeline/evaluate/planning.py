@@ -26,6 +26,7 @@ import dataclasses
 import functools
 import time
 from collections import Counter, defaultdict
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -336,11 +337,13 @@ def evaluate_fold(
     selectors_dir: str | None = None,
     training: list[str] | None = None,
     seed: int = 1,
+    on_learned: Callable[[TestDemo, Plan, LearnedSelector], None] | None = None,
 ) -> list[dict]:
     """Per (trial, method) results of one mode and fold (module docstring). The learned
     selection needs this fold's selector in `selectors_dir`; the majority baseline the
     fold's `training` participants; the baselines are scored in the modes that score by the
-    paper's E_n."""
+    paper's E_n. `on_learned(demo, plan, selector)` sees every plan of the learned
+    selection (the calibration's candidates are read from them)."""
     q = quirks(mode)
     models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode, fold, participants)
     selector = _selector(selectors_dir, mode, fold, participants)
@@ -359,6 +362,8 @@ def evaluate_fold(
                            selector=selector)  # fmt: skip
             seconds_learned = time.perf_counter() - t0
             plans["hlp_learned"] = (_choices_of(learned), set(learned.moved), learned)
+            if on_learned is not None:
+                on_learned(demo, learned, selector)
         if q.paper_metric:
             plans["line"] = (
                 tuple(rw.line_plan(rw.row_model(demo.scene, q))),

@@ -218,10 +218,13 @@ def run(
         for k in range(folds)
     ]
     rows: list[dict] = []
-    for _, fold_rows in parallel.run_tasks(
-        evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
+    cands: dict[str, list[dict]] = {}  # the calibration's, per two-row mode with selectors
+    for job, (fold_rows, fold_cands) in parallel.run_tasks(
+        _evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
     ):
         rows += fold_rows
+        if fold_cands:
+            cands.setdefault(job[3], []).extend(fold_cands)
     table = schemas.conform(
         pa.Table.from_pylist(rows, schemas.EVAL_TRIALS).sort_by(
             [
@@ -247,7 +250,7 @@ def run(
             mine = two_row[two_row["mode"] == mode]
             if (mine["method"] == "hlp_learned").any():
                 report["modes"][mode] |= learned_report(mine, trials, mode, folds)
-                calibrated[mode] = _calibration(dirs, selectors, mode, test, workers, quiet)
+                calibrated[mode] = _calibration(cands.get(mode, []), mode)
     if general:
         demos = tables.read(Path(seg_dir) / "general" / "demos.parquet", schemas.LAYOUT_DEMOS)
         report["generalisation"] = generalisation.report(
@@ -266,14 +269,22 @@ def run(
     return report
 
 
-def _calibration(dirs, selectors: str, mode: str, test, workers: int, quiet: bool):
+def _evaluate_fold(*job) -> tuple[list[dict], list[dict]]:
+    """`evaluate_fold`'s rows, and in a two-row mode with a selector the calibration's
+    candidates, read from the same plans of the learned selection."""
+    mode, fold, selectors_dir = job[3], job[4], job[6]
+    cands: list[dict] = []
+    keep = None
+    if selectors_dir is not None and not quirks(mode).general_layout:
+
+        def keep(demo, learned, selector):
+            cands.extend(calibration.candidate_rows(fold, demo, learned, selector))
+
+    return evaluate_fold(*job, on_learned=keep), cands
+
+
+def _calibration(cands: list[dict], mode: str):
     """(report, rows) of the calibration to a new person (`calibration.py`)."""
-    jobs = [(*dirs, selectors, mode, k, people) for k, people in enumerate(test)]
-    cands = []
-    for _, fold_rows in parallel.run_tasks(
-        calibration.candidates, jobs, workers=workers, desc="calibrate", unit="fold", quiet=quiet
-    ):
-        cands += fold_rows
     cands = pd.DataFrame(cands)
     rows = calibration.curve(cands)
     return calibration.report(cands, rows, mode), rows

@@ -76,6 +76,7 @@ class TrainedModels:
             raise HlpError(f"models folder {folder} does not exist; run `hlp train` first")
         self.folder = folder
         self._directions: dict[bytes, str] = {}
+        self._arms: dict[bytes, tuple[float, float]] = {}
         self._rbf: dict[str, RbfScorer] = {}
         self._m = {}
         for name in MODELS:
@@ -132,7 +133,15 @@ class TrainedModels:
         """Ra's next (theta_sh, theta_el) of k segments: (k, 2). Each row is predicted on its
         own (the GP's one-row path): a batched matrix product rounds differently in the last
         bits, and the arm collision's line sampling is discontinuous at rectangle edges, so
-        it would change the paper rule's choices (the reference mode must not move)."""
+        it would change the paper rule's choices (the reference mode must not move). A row
+        asked again (a segment shared by candidate paths, a scene planned by both
+        selections: a third of the rows) takes its kept answer, the same numbers."""
         x = np.hstack([configs, dists, L.one_hot(directions)])
         sh, el = self._m["arm_sh"], self._m["arm_el"]
-        return np.array([[sh.predict(r)[0], el.predict(r)[0]] for r in x[:, None, :]])
+        out = []
+        for r in x[:, None, :]:
+            key = r.tobytes()
+            if key not in self._arms:
+                self._arms[key] = (sh.predict(r)[0], el.predict(r)[0])
+            out.append(self._arms[key])
+        return np.array(out)
