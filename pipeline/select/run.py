@@ -21,6 +21,7 @@ import pandas as pd
 
 from pipeline import parallel
 from pipeline.atomic import atomic_dir, claims
+from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
 from pipeline.evaluate.planning import planned_candidates
 from pipeline.params import SelectParams, TrainParams
@@ -112,10 +113,10 @@ def run(
             train,
             params.inner_mc_splits,
         )
-        for mode in params.modes
+        for mode in sorted(params.modes, key=lambda m: not quirks(m).general_layout)
         for k in range(folds)
         for g, held, rest in S.held_out(groups[k])
-    ]
+    ]  # the general mode's (longest: it plans every block) first, so no core idles at the end
     rows: dict[tuple[str, int], tuple[list, list]] = {}
     for job, (elements, paths) in parallel.run_tasks(
         group_candidates, jobs, workers=params.workers, desc="select", unit="group", quiet=quiet
