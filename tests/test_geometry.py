@@ -220,3 +220,37 @@ def _band_points(p_i, p_f, r_start, r_end, theta, lines=10, points=50):
     pts = [(p_i + o * t) + k[:, None] * (p_f - p_i) for o in offsets]
     pts = np.vstack(pts)
     return pts[:, 0], pts[:, 1]
+
+
+def test_lso_batch_prefilter_drops_only_pairs_without_points_inside(monkeypatch):
+    """The boxes of the lines' end points pick the pairs examined: the result is the one of
+    examining every included pair, bit for bit, on bands of every size (points, segments
+    a few ulps long, far from the origin, with a NaN end)."""
+    rng = np.random.default_rng(11)
+    cases = []
+    for scale in (1.0, 1e-9, 1e6):
+        s, m = 30, 8
+        p_i = rng.uniform(-0.4, 0.4, (s, 2)) * scale
+        p_f = p_i + rng.normal(0, 0.15, (s, 2)) * scale
+        p_f[:3] = p_i[:3]  # points
+        p_f[3:6] = np.nextafter(p_i[3:6], np.inf)  # one ulp long
+        rects = np.column_stack(
+            [rng.uniform(-0.4, 0.4, (m, 2)) * scale, rng.uniform(0.01, 0.2, (m, 2)) * scale]
+        )
+        cases.append((p_i, p_f, rects, 0.02 * scale, 0.05 * scale))
+    p_i, p_f, rects, r0, r1 = cases[0]
+    p_f = p_f.copy()
+    p_f[7, 0] = np.nan
+    cases.append((p_i, p_f, rects, r0, r1))
+    fast = []
+    for p_i, p_f, rects, r0, r1 in cases:
+        theta = rng.uniform(-np.pi, np.pi, len(p_i))
+        for flip in (False, True):
+            args = (p_i, p_f, r0, r1, rects, theta, flip)
+            fast.append((args, g.lso_batch(*args)))
+    monkeypatch.setattr(g, "_touching", lambda x, y, valid, bl, include: np.nonzero(include))
+    for args, got in fast:
+        with np.errstate(invalid="ignore"):
+            dense = g.lso_batch(*args)
+        assert got.tobytes() == dense.tobytes()
+    assert any(np.count_nonzero(got) > 3 for _, got in fast)

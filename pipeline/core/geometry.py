@@ -190,12 +190,14 @@ def lso_batch(
     else:
         tx, ty = np.sin(theta), np.cos(theta)
     step = (r_start + r_end) / lines
-    spans = []
-    for p in (p_i, p_f):
-        for c, t in ((0, tx), (1, ty)):
-            spans.append(_colon_rows(p[:, c] - r_start * t, step * t, p[:, c] + r_end * t, lines))
-    n_lines = np.min([length for _, length in spans], axis=0)  # (S,)
-    (xi, _), (yi, _), (xf, _), (yf, _) = spans
+    # the four spans (x and y of both end points) in one call: (4, S) stacked, elementwise
+    p = np.stack([p_i[:, 0], p_i[:, 1], p_f[:, 0], p_f[:, 1]])
+    t = np.stack([tx, ty, tx, ty])
+    values, lengths = _colon_rows(
+        (p - r_start * t).ravel(), (step * t).ravel(), (p + r_end * t).ravel(), lines
+    )
+    n_lines = lengths.reshape(4, s).min(axis=0)  # (S,)
+    xi, yi, xf, yf = values.reshape(4, s, lines + 2)
     k = np.arange(POINTS_PER_LINE)
     # MATLAB linspace(a, b, 50): a + k (b - a) / 49, both end points exact. (S, lines+2, 50)
     px = xi[..., None] + k * ((xf - xi) / (POINTS_PER_LINE - 1))[..., None]
@@ -210,14 +212,21 @@ def lso_batch(
     ratio = np.zeros((s, len(bl)))
     # Only (segment, rectangle) pairs whose bounding boxes meet can have a point inside; the
     # others contribute exactly 0, as in the dense computation.
-    si, mi = _touching(px, py, bl, include)
+    si, mi = _touching((xi, xf), (yi, yf), valid[..., 0], bl, include)
     x0, y0 = bl[mi, 0:1], bl[mi, 1:2]
     x1, y1 = x0 + bl[mi, 2:3], y0 + bl[mi, 3:4]
-    qx, qy = px[si], py[si]
-    inside = (qx >= x0) & (qx <= x1) & (qy >= y0) & (qy <= y1)  # (pairs, points)
+    qx, qy = np.take(px, si, axis=0), np.take(py, si, axis=0)
+    inside = qx >= x0  # (pairs, points)
+    inside &= qx <= x1
+    inside &= qy >= y0
+    inside &= qy <= y1
     hit = inside.any(axis=1)
-    dx = np.where(inside, qx, -np.inf).max(axis=1) - np.where(inside, qx, np.inf).min(axis=1)
-    dy = np.where(inside, qy, -np.inf).max(axis=1) - np.where(inside, qy, np.inf).min(axis=1)
+    dx = qx.max(axis=1, where=inside, initial=-np.inf) - qx.min(
+        axis=1, where=inside, initial=np.inf
+    )
+    dy = qy.max(axis=1, where=inside, initial=-np.inf) - qy.min(
+        axis=1, where=inside, initial=np.inf
+    )
     ratio[si, mi] = np.where(hit, dx * dy, 0.0) / area_m[mi]
     if not np.all(area_m > 0):  # a degenerate rectangle: 0 / 0 for every segment, as before
         ratio[:, area_m <= 0] = np.nan
@@ -225,14 +234,18 @@ def lso_batch(
     return np.where(count > 0, ratio.sum(axis=1) / np.maximum(count, 1), 0.0)
 
 
-def _touching(px, py, bl, include) -> tuple[np.ndarray, np.ndarray]:
-    """(segment, rectangle) index pairs, included, whose point and rectangle boxes meet."""
-    some = ~np.all(np.isnan(px), axis=1)
+def _touching(x_ends, y_ends, valid, bl, include) -> tuple[np.ndarray, np.ndarray]:
+    """(segment, rectangle) index pairs, included, whose point and rectangle boxes meet.
+
+    A segment's point box is that of its valid lines' end points (`x_ends`, `y_ends`: each
+    (start, end), (S, L)): a line's sampled points lie between its two end points (the
+    linspace steps fall short of the far end by a 49th of the line), and NaN points are
+    left out, as they are from the points themselves."""
     with np.errstate(invalid="ignore"):
-        lo_x = np.where(some, np.nanmin(px, axis=1, initial=np.inf, where=~np.isnan(px)), np.inf)
-        hi_x = np.where(some, np.nanmax(px, axis=1, initial=-np.inf, where=~np.isnan(px)), -np.inf)
-        lo_y = np.where(some, np.nanmin(py, axis=1, initial=np.inf, where=~np.isnan(py)), np.inf)
-        hi_y = np.where(some, np.nanmax(py, axis=1, initial=-np.inf, where=~np.isnan(py)), -np.inf)
+        lo_x = np.fmin.reduce(np.fmin(*x_ends), axis=1, where=valid, initial=np.inf)
+        hi_x = np.fmax.reduce(np.fmax(*x_ends), axis=1, where=valid, initial=-np.inf)
+        lo_y = np.fmin.reduce(np.fmin(*y_ends), axis=1, where=valid, initial=np.inf)
+        hi_y = np.fmax.reduce(np.fmax(*y_ends), axis=1, where=valid, initial=-np.inf)
     meet = (
         (lo_x[:, None] <= bl[None, :, 0] + bl[None, :, 2])
         & (hi_x[:, None] >= bl[None, :, 0])
