@@ -42,8 +42,12 @@ def _max_likelihood(x: np.ndarray, y: np.ndarray, start: tuple) -> np.ndarray:
     n = len(y)
 
     def objective(theta):
+        # n x n arrays are written in place (each new one costs its page faults); every
+        # value is the same, computed in the same order, as with fresh arrays
         constant, length, noise = np.exp(theta)
-        e = np.exp(-0.5 * d2 / length**2)
+        e = np.multiply(d2, -0.5)
+        e /= length**2
+        np.exp(e, out=e)
         k = constant * e
         k[np.diag_indices(n)] += noise + _JITTER
         try:
@@ -55,12 +59,14 @@ def _max_likelihood(x: np.ndarray, y: np.ndarray, start: tuple) -> np.ndarray:
         alpha = scipy.linalg.cho_solve((chol, True), y, check_finite=False)
         log_det = 2 * np.log(np.diag(chol)).sum()
         inv, _ = scipy.linalg.lapack.dpotri(chol, lower=1, overwrite_c=1)  # chol is gone
-        inv = np.tril(inv) + np.tril(inv, -1).T
-        a = np.outer(alpha, alpha) - inv  # d lml / d K, times 2
-        ae = a * e
-        grad = 0.5 * np.array(
-            [constant * ae.sum(), constant * np.sum(ae * d2) / length**2, noise * np.trace(a)]
-        )
+        inv += np.tril(inv, -1).T  # the upper triangle is zero (dpotrf's clean): symmetric
+        a = np.outer(alpha, alpha)
+        a -= inv  # d lml / d K, times 2
+        trace = np.trace(a)
+        a *= e
+        total = a.sum()
+        a *= d2
+        grad = 0.5 * np.array([constant * total, constant * a.sum() / length**2, noise * trace])
         lml = -0.5 * (y @ alpha + log_det + n * np.log(2 * np.pi))
         return -lml, -grad
 
