@@ -269,10 +269,11 @@ def run(
     return report
 
 
-def _evaluate_fold(*job) -> tuple[list[dict], list[dict]]:
+def _evaluate_fold(
+    ingest_dir, seg_dir, models_dir, mode, fold, participants, selectors_dir, training
+) -> tuple[list[dict], list[dict]]:
     """`evaluate_fold`'s rows, and in a two-row mode with a selector the calibration's
     candidates, read from the same plans of the learned selection."""
-    mode, fold, selectors_dir = job[3], job[4], job[6]
     cands: list[dict] = []
     keep = None
     if selectors_dir is not None and not quirks(mode).general_layout:
@@ -280,7 +281,11 @@ def _evaluate_fold(*job) -> tuple[list[dict], list[dict]]:
         def keep(demo, learned, selector):
             cands.extend(calibration.candidate_rows(fold, demo, learned, selector))
 
-    return evaluate_fold(*job, on_learned=keep), cands
+    rows = evaluate_fold(
+        ingest_dir, seg_dir, models_dir, mode, fold, participants, selectors_dir, training,
+        on_learned=keep,
+    )  # fmt: skip
+    return rows, cands
 
 
 def _calibration(cands: list[dict], mode: str):

@@ -117,14 +117,12 @@ class TrainedModels:
         predicts each row on its own: the same answers as one row at a time). An obstacle
         is asked again by every candidate path through it: answers are kept."""
         x = np.array([np.hstack([f, L.one_hot([h])[0], L.one_hot([t])[0]]) for f, h, t in queries])
-        keys = [row.tobytes() for row in x]
-        new = [k for k in dict.fromkeys(keys) if k not in self._directions]
-        if new:
-            rows = x[[keys.index(k) for k in new]]
+
+        def predict(rows):
             with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
-                answers = self._m["direction"].predict(rows)
-            self._directions.update(zip(new, (str(a) for a in answers), strict=True))
-        return [self._directions[k] for k in keys]
+                return [str(a) for a in self._m["direction"].predict(rows)]
+
+        return _kept_answers(self._directions, x, predict)
 
     def arm(self, config, dist, direction) -> np.ndarray:
         return self.arm_batch(np.atleast_2d(config), np.atleast_2d(dist), [direction])[0]
@@ -138,10 +136,22 @@ class TrainedModels:
         selections: a third of the rows) takes its kept answer, the same numbers."""
         x = np.hstack([configs, dists, L.one_hot(directions)])
         sh, el = self._m["arm_sh"], self._m["arm_el"]
-        out = []
-        for r in x[:, None, :]:
-            key = r.tobytes()
-            if key not in self._arms:
-                self._arms[key] = (sh.predict(r)[0], el.predict(r)[0])
-            out.append(self._arms[key])
-        return np.array(out)
+
+        def predict(rows):
+            return [(sh.predict(r)[0], el.predict(r)[0]) for r in rows[:, None, :]]
+
+        return np.array(_kept_answers(self._arms, x, predict))
+
+
+def _kept_answers(kept: dict, x: np.ndarray, predict) -> list:
+    """The answer to every row of `x`: kept ones from `kept` (keyed by the row's bytes), the
+    distinct new rows answered by one `predict(rows)` call (a list, a row's answer each) and
+    kept."""
+    first: dict[bytes, int] = {}
+    keys = [row.tobytes() for row in x]
+    for i, key in enumerate(keys):
+        if key not in kept:
+            first.setdefault(key, i)
+    if first:
+        kept.update(zip(first, predict(x[list(first.values())]), strict=True))
+    return [kept[k] for k in keys]
