@@ -51,33 +51,65 @@ def demo_trials(ingest_dir: Path, blocks: tuple[str, ...] = ("structured",)) -> 
     return trials.filter(keep)
 
 
-def _inputs(ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool, build):
+@dataclasses.dataclass(frozen=True)
+class ParticipantTables:
+    """One participant's ingest tables, read once for every model built from them.
+
+    Attributes:
+        frames: the frames of the trials read, sorted by (trial, frame).
+        bounds: trial -> its rows [start, end) in `frames`.
+        objects, logs: trial -> its layout rows and interaction-log rows.
+    """
+
+    frames: pa.Table
+    bounds: dict[int, tuple[int, int]]
+    objects: dict[int, list[dict]]
+    logs: dict[int, list[dict]]
+
+
+def participant_tables(ingest_dir: Path, participant: str, trials: list[int]) -> ParticipantTables:
+    """Read `participant`'s frames of `trials`, layouts and interaction logs."""
+    ingest_dir = Path(ingest_dir)
+    frames = ingested.frames(ingest_dir, participant, sorted(set(trials)))
+    bounds = {t: (int(a), int(b)) for t, a, b in _runs(frames.column("trial").to_numpy())}
+    return ParticipantTables(
+        frames,
+        bounds,
+        _grouped(ingested.objects(ingest_dir, participant)),
+        _grouped(ingested.interactions(ingest_dir, participant)),
+    )
+
+
+def _inputs(ingest_dir, participant, trials, mirror_left, build, tables):
     """Per trial row: (row, input, final positions, None) built by `build` from its frames,
     objects and interactions, or (row, None, {}, Rejected)."""
-    ingest_dir = Path(ingest_dir)
-    frames = ingested.frames(ingest_dir, participant, sorted({r["trial"] for r in trials}))
-    objects = _grouped(ingested.objects(ingest_dir, participant))
-    logs = _grouped(ingested.interactions(ingest_dir, participant))
-    bounds = {t: (int(a), int(b)) for t, a, b in _runs(frames.column("trial").to_numpy())}
+    if tables is None:
+        tables = participant_tables(ingest_dir, participant, [r["trial"] for r in trials])
     for row in trials:
         t = row["trial"]
-        a, b = bounds[t]
+        a, b = tables.bounds[t]
         mirror = mirror_left and row["handedness"] == "left"
+        frames = tables.frames.slice(a, b - a)
         try:
-            inp, final = build(frames.slice(a, b - a), objects.get(t, []), logs.get(t, []), mirror)
+            inp, final = build(frames, tables.objects.get(t, []), tables.logs.get(t, []), mirror)
             yield row, inp, final, None
         except Rejected as exc:
             yield row, None, {}, exc
 
 
 def participant_demos(
-    ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool
+    ingest_dir: Path,
+    participant: str,
+    trials: list[dict],
+    mirror_left: bool,
+    tables: ParticipantTables | None = None,
 ) -> list[Demo]:
-    """The demos of one participant, inputs built from frames, objects and interactions."""
+    """The demos of one participant, inputs built from frames, objects and interactions
+    (`tables`, read here when not given: they must hold every trial of `trials`)."""
     return [
         Demo(participant, row["trial"], row["handedness"], inp, exc, final)
         for row, inp, final, exc in _inputs(
-            ingest_dir, participant, trials, mirror_left, _trial_input
+            ingest_dir, participant, trials, mirror_left, _trial_input, tables
         )
     ]
 
@@ -96,13 +128,18 @@ class LayoutDemo:
 
 
 def participant_layout_demos(
-    ingest_dir: Path, participant: str, trials: list[dict], mirror_left: bool
+    ingest_dir: Path,
+    participant: str,
+    trials: list[dict],
+    mirror_left: bool,
+    tables: ParticipantTables | None = None,
 ) -> list[LayoutDemo]:
-    """The demos of one participant in the generalised model (no layout check: any layout)."""
+    """The demos of one participant in the generalised model (no layout check: any layout;
+    `tables` as in `participant_demos`)."""
     return [
         LayoutDemo(participant, row["trial"], row["block"], row["handedness"], inp, exc, final)
         for row, inp, final, exc in _inputs(
-            ingest_dir, participant, trials, mirror_left, _layout_input
+            ingest_dir, participant, trials, mirror_left, _layout_input, tables
         )
     ]
 

@@ -40,9 +40,7 @@ def ovl(s1, e1, s2, e2):
 
     If s1 <= s2 <= e1: min(e1, e2) - s2; elif s2 <= s1 <= e2: min(e1, e2) - s1; else 0.
     """
-    s1, e1, s2, e2 = np.broadcast_arrays(
-        *(np.asarray(v, dtype=np.float64) for v in (s1, e1, s2, e2))
-    )
+    s1, e1, s2, e2 = (np.asarray(v, dtype=np.float64) for v in (s1, e1, s2, e2))
     first = (s1 <= s2) & (s2 <= e1)
     second = ~first & (s2 <= s1) & (s1 <= e2)
     lo = np.minimum(e1, e2)
@@ -77,17 +75,14 @@ def direction_blocks(rect_bl: np.ndarray, alpha: float = ALPHA) -> np.ndarray:
     r = np.asarray(rect_bl, dtype=np.float64)
     x, y, w, h = (r[..., i] for i in range(4))
     aw, ah = alpha * w, alpha * h
-    rows = [
-        (x, y + h, w, ah),  # FF
-        (x, y - ah, w, ah),  # BB
-        (x - aw, y, aw, h),  # LL
-        (x + w, y, aw, h),  # RR
-        (x + w, y + h, aw, ah),  # FR
-        (x - aw, y + h, aw, ah),  # FL
-        (x + w, y - ah, aw, ah),  # BR
-        (x - aw, y - ah, aw, ah),  # BL
-    ]
-    return np.stack([np.stack(np.broadcast_arrays(*row), axis=-1) for row in rows], axis=-2)
+    left, right, front, back = x - aw, x + w, y + h, y - ah
+    columns = (  # per field, the blocks in BLOCKS order: FF BB LL RR FR FL BR BL
+        (x, x, left, right, right, left, right, left),
+        (front, back, y, y, front, front, back, back),
+        (w, w, aw, aw, aw, aw, aw, aw),
+        (ah, ah, h, h, ah, ah, ah, ah),
+    )
+    return np.stack([np.stack(c, axis=-1) for c in columns], axis=-1)
 
 
 def free_fractions(rect_bl: np.ndarray, occluders_bl: np.ndarray) -> np.ndarray:

@@ -139,14 +139,20 @@ def _cube(position, size, rgba) -> dict:
     }
 
 
+_CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
+_EDGE_ENDS = [  # the corners of each of a box's 12 edges, in pairs
+    k
+    for i in range(8)
+    for j in range(i + 1, 8)
+    if (_CORNERS[i] != _CORNERS[j]).sum() == 1
+    for k in (i, j)
+]
+
+
 def _edges(centre, size, rgba) -> dict:
     """A box's 12 edges as a LINE_LIST primitive [m]."""
-    corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
-    points = np.asarray(centre) + corners * np.asarray(size) / 2
-    pairs = [
-        (i, j) for i in range(8) for j in range(i + 1, 8) if (corners[i] != corners[j]).sum() == 1
-    ]
-    ends = [mcap_io.vector(points[k]) for pair in pairs for k in pair]
+    points = np.asarray(centre) + _CORNERS * np.asarray(size) / 2
+    ends = [{"x": x, "y": y, "z": z} for x, y, z in points[_EDGE_ENDS].tolist()]
     return mcap_io.line(mcap_io.LINE_LIST, ends, EDGE_THICKNESS_M, rgba)
 
 

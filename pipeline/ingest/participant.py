@@ -411,10 +411,8 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
             repeated = np.zeros(n, dtype=bool)
             repeated[1:] = (block[1:] == block[:-1]).all(axis=1)
             columns[f"{key}_repeated"] = repeated
-    arrays = {
-        name: pa.array(v, mask=np.isnan(v))
-        if v.dtype == np.float64 and name != "time"
-        else pa.array(v)
+    arrays = {  # a NaN pose (the object's missing last row) is null
+        name: pa.array(v, from_pandas=v.dtype == np.float64 and name != "time")
         for name, v in columns.items()
     }
     return pa.table(arrays)

@@ -24,7 +24,12 @@ from pipeline.atomic import atomic_dir, claims
 from pipeline.core import exact
 from pipeline.core.modes import quirks
 from pipeline.dataset import BLOCK_NAMES
-from pipeline.demos import demo_trials, participant_demos, participant_layout_demos
+from pipeline.demos import (
+    demo_trials,
+    participant_demos,
+    participant_layout_demos,
+    participant_tables,
+)
 from pipeline.params import SegmentParams
 from pipeline.provenance import stamped
 from pipeline.segment.tables import add_demo, add_layout_demo, new_tables
@@ -37,20 +42,24 @@ def segment_participant(
     take the structured block; the general mode every block."""
     out = {}
     plain = None
+    ingest_dir = Path(ingest_dir)
     paper_trials = [r for r in trials if r["block"] == "structured"]
+    general = any(quirks(m).general_layout for m in modes)
+    read = [r["trial"] for r in (trials if general else paper_trials)]
+    inputs = participant_tables(ingest_dir, participant, read)  # one read for every mode
     for mode in modes:
         q = quirks(mode)
         if q.general_layout:
             tables = new_tables(mode)
-            for demo in participant_layout_demos(Path(ingest_dir), participant, trials, True):
+            for demo in participant_layout_demos(ingest_dir, participant, trials, True, inputs):
                 add_layout_demo(tables, demo)
             out[mode] = {name: cols.table() for name, cols in tables.items()}
             continue
         trials_ = paper_trials
         if q.mirror_left_handed and trials_ and trials_[0]["handedness"] == "left":
-            demos = participant_demos(Path(ingest_dir), participant, trials_, True)
+            demos = participant_demos(ingest_dir, participant, trials_, True, inputs)
         else:
-            plain = plain or participant_demos(Path(ingest_dir), participant, trials_, False)
+            plain = plain or participant_demos(ingest_dir, participant, trials_, False, inputs)
             demos = plain
         tables = new_tables()
         for demo in demos:
