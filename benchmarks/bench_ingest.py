@@ -1,8 +1,10 @@
 """Benchmark: ingest the full archive; print wall time, peak memory and their ratios to targets.
 
 Targets: at most 30 s wall on this 2-core machine, peak memory under 4 GiB.
-Floors for scale: unzipping every member, and parsing each CSV separately with pyarrow on
-one core (both measured here, on the same archive).
+With --floors, what bounds it, each part on one core on the same archive: unzipping every
+member; parsing each CSV on its own with pyarrow; and the work any ingest with these outputs
+does (unzip, a participant's files of one header parsed in one call, the frames Parquet
+encoded, the MCAP chunks compressed and checksummed), against which the ratio is printed.
 
     python benchmarks/bench_ingest.py [--source ZIP] [--floors]
 """
@@ -15,6 +17,7 @@ import tempfile
 import threading
 import time
 import zipfile
+import zlib
 from pathlib import Path
 
 import psutil
@@ -57,6 +60,9 @@ class PeakRss:
 
 
 def floors(source: Path) -> tuple[float, float]:
+    """(unzip, per-file parse) on one core [s]: every CSV member read, then each parsed by
+    pyarrow on its own (the per-file floor; the ingest parses a participant's files of one
+    shape in one call, see `work_floor`)."""
     import pyarrow.csv as pacsv
 
     with zipfile.ZipFile(source) as zf:
@@ -70,15 +76,69 @@ def floors(source: Path) -> tuple[float, float]:
     return unzip, time.perf_counter() - t0
 
 
+def work_floor(source: Path, out: Path) -> dict[str, float]:
+    """The work any ingest with these outputs does, each part timed on one core [s]:
+    unzip every CSV; parse each participant's files of one header in one pyarrow call (the
+    bodies joined, every column float where it can be); encode the frames Parquet written
+    (`out/frames`, same compression); zstd and CRC the MCAP files' chunks (`out/mcap`, the
+    same level, on the uncompressed bodies)."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+    import zstandard
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    from pipeline.params import IngestParams
+
+    times = {}
+    with zipfile.ZipFile(source) as zf:
+        infos = [i for i in zf.infolist() if i.filename.endswith(".csv")]
+        t0 = time.perf_counter()
+        raws = {i.filename: zf.read(i) for i in infos}
+        times["unzip"] = time.perf_counter() - t0
+    groups: dict[tuple[str, bytes], list[bytes]] = {}
+    for name, raw in raws.items():
+        header, _, body = raw.partition(b"\n")
+        body = body if body.endswith(b"\n") or not body else body + b"\n"
+        participant = next((p for p in name.split("/") if p.startswith("sub_")), "")
+        groups.setdefault((participant, header.strip()), []).append(body)
+    options = pacsv.ReadOptions(use_threads=False, block_size=1 << 26)
+    t0 = time.perf_counter()
+    for (_, header), bodies in groups.items():
+        pacsv.read_csv(io.BytesIO(header + b"\n" + b"".join(bodies)), read_options=options)
+    times["parse, batched"] = time.perf_counter() - t0
+    tables = [pq.read_table(f) for f in sorted((out / "frames").glob("*.parquet"))]
+    t0 = time.perf_counter()
+    for table in tables:
+        pq.write_table(table, io.BytesIO(), compression="zstd")
+    times["frames parquet"] = time.perf_counter() - t0
+    level = IngestParams().mcap_zstd_level
+    bodies = []
+    for f in sorted((out / "mcap").rglob("*.mcap")):
+        with open(f, "rb") as stream:
+            for record in StreamReader(stream, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    bodies.append(zstandard.ZstdDecompressor().decompress(record.data))
+    t0 = time.perf_counter()
+    for body in bodies:
+        zstandard.ZstdCompressor(level=level).compress(body)
+        zlib.crc32(body)
+    times["mcap zstd + crc"] = time.perf_counter() - t0
+    times["mcap text (bytes)"] = float(sum(len(b) for b in bodies))
+    return times
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--source", type=Path, default=DEFAULT)
     ap.add_argument("--floors", action="store_true", help="also measure the two floors")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp, PeakRss() as rss:
-        t0 = time.perf_counter()
-        report = run(IngestParams(workers=2), args.source, Path(tmp) / "out", quiet=True)
-        wall = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        with PeakRss() as rss:
+            t0 = time.perf_counter()
+            report = run(IngestParams(workers=2), args.source, Path(tmp) / "out", quiet=True)
+            wall = time.perf_counter() - t0
+        work = work_floor(args.source, Path(tmp) / "out") if args.floors else {}
     print(
         f"trials {report['trials_found']} ok {report['trials_ok']} "
         f"frames {report['frames_written']} messages {report['mcap_messages']}"
@@ -96,6 +156,14 @@ def main() -> None:
         print(
             f"floor: per-file pyarrow parse, 1 core {parse:6.1f} s   "
             f"ingest/parse ratio {wall / parse:.2f}"
+        )
+        text = work.pop("mcap text (bytes)")
+        for part, seconds in work.items():
+            print(f"work floor: {part:18s} {seconds:6.1f} s (1 core)")
+        one_core = sum(work.values())
+        print(
+            f"work floor: all of it {one_core:6.1f} s on 1 core, {one_core / 2:6.1f} s on 2 "
+            f"(MCAP text {text / 2**30:.2f} GiB)   ingest/floor ratio {wall / (one_core / 2):.2f}"
         )
 
 

@@ -24,6 +24,11 @@ from pipeline.core.segmentation import Event, Rejected, TrialInput, named_row
 from pipeline.dataset import BODIES
 
 FIRST_ROW_Z = -0.105  # the reference's layout check (§1.4)
+# The frames' columns the inputs are built from: the time base and every body's planar track.
+PLANAR_COLUMNS = [
+    "time",
+    *(f"{key}_pos_{axis}" for key in dict.fromkeys(BODIES.values()) for axis in "xz"),
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +75,7 @@ class ParticipantTables:
 def participant_tables(ingest_dir: Path, participant: str, trials: list[int]) -> ParticipantTables:
     """Read `participant`'s frames of `trials`, layouts and interaction logs."""
     ingest_dir = Path(ingest_dir)
-    frames = ingested.frames(ingest_dir, participant, sorted(set(trials)))
+    frames = ingested.frames(ingest_dir, participant, sorted(set(trials)), PLANAR_COLUMNS)
     bounds = {t: (int(a), int(b)) for t, a, b in _runs(frames.column("trial").to_numpy())}
     return ParticipantTables(
         frames,

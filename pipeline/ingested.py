@@ -18,10 +18,10 @@ from pipeline.dataset import BODIES
 from pipeline.errors import HlpError, SourceError
 
 
-def _read(path: Path, schema: pa.Schema, filters=None) -> pa.Table:
+def _read(path: Path, schema: pa.Schema, filters=None, columns=None) -> pa.Table:
     if not path.exists():
         raise SourceError(f"{path} does not exist: {path.parent} is not an ingest output")
-    return tables.read(path, schema, filters)
+    return tables.read(path, schema, filters, columns)
 
 
 def trials(ingest_dir: str | Path) -> pa.Table:
@@ -44,12 +44,20 @@ def interactions(ingest_dir: str | Path, participant: str | None = None) -> pa.T
     return _read(Path(ingest_dir) / "interactions.parquet", schemas.INTERACTIONS, filters)
 
 
-def frames(ingest_dir: str | Path, participant: str, trials_: list[int] | None = None) -> pa.Table:
-    """A participant's frames (of `trials_`, or all), validated, sorted by (trial, frame);
-    a repeated (trial, frame) is refused."""
+def frames(
+    ingest_dir: str | Path,
+    participant: str,
+    trials_: list[int] | None = None,
+    columns: list[str] | None = None,
+) -> pa.Table:
+    """A participant's frames (of `trials_`, or all; only `columns` and the trial and frame
+    keys, if given), validated, sorted by (trial, frame); a repeated (trial, frame) is
+    refused."""
     path = Path(ingest_dir) / "frames" / f"{participant}.parquet"
     filters = None if trials_ is None else [("trial", "in", sorted(trials_))]
-    table = _read(path, schemas.FRAMES, filters)
+    if columns is not None:
+        columns = list(dict.fromkeys(["trial", "frame", *columns]))
+    table = _read(path, schemas.FRAMES, filters, columns)
     table = table.sort_by([("trial", "ascending"), ("frame", "ascending")])
     if table.num_rows > 1:
         t, f = (table.column(c).to_numpy() for c in ("trial", "frame"))

@@ -10,7 +10,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pipeline import schemas
-from pipeline.errors import HlpError, SourceError
+from pipeline.errors import HlpError, SchemaError, SourceError
 
 
 def read(path: str | Path, schema: pa.Schema, filters=None, columns=None) -> pa.Table:
@@ -21,10 +21,23 @@ def read(path: str | Path, schema: pa.Schema, filters=None, columns=None) -> pa.
     try:
         table = pq.read_table(path, filters=filters, columns=columns)
     except (pa.ArrowInvalid, OSError, KeyError) as exc:
+        _refuse_missing(path, columns)
         raise HlpError(f"{path}: not a readable Parquet file ({exc})") from None
     wanted = schema if columns is None else pa.schema([schema.field(c) for c in columns])
     schemas.validate(table, wanted, str(path))
     return table
+
+
+def _refuse_missing(path: Path, columns) -> None:
+    """SchemaError naming the requested columns the file lacks, if it is readable at all."""
+    try:
+        present = set(pq.read_schema(path).names)
+    except (pa.ArrowInvalid, OSError):
+        return
+    missing = [c for c in columns or () if c not in present]
+    if missing:
+        names = ", ".join(f"'{c}'" for c in missing)
+        raise SchemaError(f"{path}: missing column {names}")
 
 
 def refuse_duplicates(table: pa.Table, keys: list[str], path: str | Path) -> None:

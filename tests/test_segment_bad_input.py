@@ -78,6 +78,32 @@ def test_a_table_of_the_wrong_schema_is_refused(ingest_copy, tmp_path, capsys):
     _refused(capsys, _segment(ingest_copy, tmp_path / "out"), "objects.parquet", "column 'x'")
 
 
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        (
+            lambda t: t.drop_columns(["elbow_pos_z"]),
+            ("sub_02.parquet", "missing column 'elbow_pos_z'"),
+        ),
+        (
+            lambda t: t.set_column(
+                t.schema.get_field_index("hand_pos_x"),
+                "hand_pos_x",
+                pc.cast(t["hand_pos_x"], pa.string()),
+            ),
+            ("sub_02.parquet", "column 'hand_pos_x'"),
+        ),
+    ],
+)
+def test_frames_without_a_track_column_are_refused(ingest_copy, tmp_path, capsys, change, words):
+    """The frames are read column by column (only the planar tracks): a track column
+    missing or of the wrong type is still named."""
+    path = ingest_copy / "frames" / "sub_02.parquet"
+    pq.write_table(change(pq.read_table(path)), path)
+    _refused(capsys, _segment(ingest_copy, tmp_path / "out"), *words)
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_file_that_is_not_parquet_is_refused(ingest_copy, tmp_path, capsys):
     (ingest_copy / "interactions.parquet").write_bytes(b"PAR1 not really")
     _refused(capsys, _segment(ingest_copy, tmp_path / "out"), "interactions.parquet", "Parquet")
