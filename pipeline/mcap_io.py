@@ -336,7 +336,8 @@ def write_mcap(
         records.offset : records.offset + len(records) + 1
     ]
     data = records.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]]
-    prefix = schemas + b"".join(_record(c) for c in channels)
+    channel_records = b"".join(_record(c) for c in channels)
+    prefix = schemas + channel_records
     chunk_body = prefix + data
     msg_offsets = (offsets[:-1] - offsets[0] + len(prefix)).astype(np.uint64)
 
@@ -397,7 +398,7 @@ def write_mcap(
         compressed_size=len(compressed),
         uncompressed_size=len(chunk_body),
     )
-    _summary_and_footer(out, schemas, channels, stats, chunk_index, metadata_indexes)
+    _summary_and_footer(out, schemas, channel_records, stats, chunk_index, metadata_indexes)
     out += MAGIC
     Path(path).write_bytes(bytes(out))
     return len(records)
@@ -421,13 +422,15 @@ def _message_indexes(out: bytearray, channels, record_channels, record_times, ms
     return index_offsets
 
 
-def _summary_and_footer(out: bytearray, schemas, channels, stats, chunk_index, metadata_indexes):
-    """Append the summary section (schema, channels, statistics, chunk and metadata
-    indexes), its offsets and the footer, whose CRC covers the summary."""
+def _summary_and_footer(
+    out: bytearray, schemas: bytes, channels: bytes, stats, chunk_index, metadata_indexes
+):
+    """Append the summary section (schema and channel records, statistics, chunk and
+    metadata indexes), its offsets and the footer, whose CRC covers the summary."""
     summary_start = len(out)
     groups: list[tuple[int, bytes]] = [
         (Opcode.SCHEMA, schemas),
-        (Opcode.CHANNEL, b"".join(_record(c) for c in channels)),
+        (Opcode.CHANNEL, channels),
         (Opcode.STATISTICS, _record(stats)),
         (Opcode.CHUNK_INDEX, _record(chunk_index)),
         (Opcode.METADATA_INDEX, b"".join(_record(m) for m in metadata_indexes)),
