@@ -99,6 +99,26 @@ def test_a_learned_selection_plans_each_rows_best_element():
     assert q.elements != p.elements
 
 
+def test_one_prepared_scene_serves_both_selections():
+    """A plan from a shared `prepare` equals the plan made alone, for the paper's rule and
+    a learned selection; one prepared with other settings is refused."""
+    from tests.test_planner import RuleModels, _plan
+
+    scene = _two_row_scene()
+    models, q = RuleModels(), quirks("corrected")
+    prepared = planner.prepare(scene, models, q)
+    for selector in (None, _Linear("line"), _Linear("line", -1.0)):
+        alone = _plan(scene, models, selector=selector)
+        shared = _plan(scene, models, selector=selector, prepared=prepared)
+        assert shared.elements == alone.elements and shared.candidates == alone.candidates
+        assert [s.end_c.tolist() for s in shared.steps] == [s.end_c.tolist() for s in alone.steps]
+        assert np.array_equal(shared.path_collisions, alone.path_collisions, equal_nan=True)
+    with pytest.raises(ValueError, match="prepared with other"):
+        _plan(scene, models, prepared=prepared, min_gap_width=0.1)
+    with pytest.raises(ValueError, match="prepared with other"):
+        _plan(scene, models, q=quirks("reference"), prepared=prepared)
+
+
 def test_inner_groups_partition_the_training_participants():
     people = [f"sub_{k:02d}" for k in range(1, 20)]
     groups = S.inner_groups(people, 3, seed=1, fold=2)

@@ -290,6 +290,49 @@ def _scene(scene, models: Models, quirks: Quirks, min_gap_width: float):
     return model, learned, candidates, ood
 
 
+@dataclasses.dataclass(frozen=True)
+class Prepared:
+    """A scene's planning work that does not depend on the selection (§8 steps 1-2): its
+    row model, the learners' answers, the candidates and the paper's candidate paths.
+
+    Attributes:
+        elements: the candidate paths, an Element per row, in the paper's find order.
+        quirks, min_gap_width, beam: what they were prepared with (`plan` checks them).
+    """
+
+    model: rw.RowModel
+    learned: Learned
+    candidates: list
+    ood: tuple[int, ...]
+    occluders: np.ndarray
+    elements: list[tuple[Element, ...]]
+    quirks: Quirks
+    min_gap_width: float
+    beam: int
+
+
+def prepare(
+    scene, models: Models, quirks: Quirks, min_gap_width: float = 0.0, beam: int = BEAM
+) -> Prepared:
+    """The selection-free part of planning `scene` (`Prepared`): computed once, it serves
+    a plan by the paper's rule and one by a learned selection alike."""
+    model, learned, candidates, ood = _scene(scene, models, quirks, min_gap_width)
+    pairs = pair_scores(model, models, candidates)
+    paths = candidate_paths(candidates, pairs, beam)
+    elements = [tuple(candidates[r][i] for r, i in enumerate(path)) for path in paths]
+    return Prepared(
+        model,
+        learned,
+        candidates,
+        ood,
+        model.path_occluders(),
+        elements,
+        quirks,
+        min_gap_width,
+        beam,
+    )
+
+
 def plan(
     scene,
     models: Models,
@@ -301,6 +344,7 @@ def plan(
     selector: sel.Selector | None = None,
     beam: int = BEAM,
     describe: bool = False,
+    prepared: Prepared | None = None,
 ) -> Plan:
     """Plan a reach (§8) through a two-row scene (`taskspace.Scene`) or any layout
     (`layout.Layout`): candidates, path classification, keypoints, arm, selection.
@@ -311,17 +355,22 @@ def plan(
     or `selector`'s best among its options: the same candidates, or (`selector.wide`) every
     combination of the rows' elements, the arm then estimated along the chosen path only.
     `describe` also keeps every combination as the plan's options (the select stage's
-    training rows) beside the paper's choice.
+    training rows) beside the paper's choice. `prepared` (`prepare` of this scene with these
+    models and quirks) skips the work it holds.
     """
-    model, learned, candidates, ood = _scene(scene, models, quirks, min_gap_width)
-    occluders = model.path_occluders()
-    pairs = pair_scores(model, models, candidates)
-    paths = candidate_paths(candidates, pairs, beam)
-    elements = [tuple(candidates[r][i] for r, i in enumerate(path)) for path in paths]
+    if prepared is None:
+        prepared = prepare(scene, models, quirks, min_gap_width, beam)
+    elif (prepared.quirks, prepared.min_gap_width, prepared.beam) != (quirks, min_gap_width, beam):
+        raise ValueError(
+            "prepared with other quirks, min_gap_width or beam than it is planned with: "
+            f"{prepared.min_gap_width}, {prepared.beam} against {min_gap_width}, {beam}"
+        )
+    model, learned, candidates = prepared.model, prepared.learned, prepared.candidates
+    ood, occluders, elements = prepared.ood, prepared.occluders, prepared.elements
     wide = describe or bool(getattr(selector, "wide", False))
     rows = all_elements(model, candidates, ood, min_gap_width) if wide else candidates
     opts = options(model, learned, rows, elements) if selector is not None or describe else None
-    estimated, collisions = None, np.full(len(paths), np.nan)
+    estimated, collisions = None, np.full(len(elements), np.nan)
     if selector is None or describe:  # the paper's rule: the least arm collision
         segments = [path_segments(model, models, elems) for elems in elements]
         estimated = arm_paths(
@@ -329,11 +378,11 @@ def plan(
         )
         collisions = (
             arm_collisions([sweeps for _, sweeps in estimated], occluders, quirks)
-            if len(paths) > 1
-            else np.zeros(len(paths))
+            if len(elements) > 1
+            else np.zeros(len(elements))
         )
     if selector is None:
-        best = int(np.argmin(collisions)) if len(paths) > 1 else 0  # the first on ties
+        best = int(np.argmin(collisions)) if len(elements) > 1 else 0  # the first on ties
         steps, chosen = tuple(estimated[best][0]), elements[best]
     else:
         chosen = opts.path(sel.choose(opts.features, selector, None if wide else opts.paper_paths))
@@ -349,7 +398,7 @@ def plan(
         elements=chosen,
         gap_labels=learned.gap_labels,
         object_labels=learned.object_labels,
-        candidate_paths=len(paths),
+        candidate_paths=len(elements),
         path_collisions=tuple(float(c) for c in collisions),
         candidates=tuple(elements),
         options=opts,

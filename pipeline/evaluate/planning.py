@@ -37,7 +37,7 @@ from pipeline.core import arm, metric
 from pipeline.core import layout_segmentation as ls
 from pipeline.core import rows as rw
 from pipeline.core.modes import quirks
-from pipeline.core.planner import Plan, plan
+from pipeline.core.planner import Plan, plan, prepare
 from pipeline.dataset import BLOCK_NAMES
 from pipeline.demos import demo_trials, participant_layout_demos
 from pipeline.segmented import human_of, segmented_demos, start_state
@@ -350,8 +350,12 @@ def evaluate_fold(
     others = majority_choices(ingest_dir, seg_dir, mode, training) if training else {}
     out = []
     for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        # Both selections plan from one `prepare` of the scene; each one's plan_seconds
+        # counts that shared part, as if it had planned alone.
         t0 = time.perf_counter()
-        p = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q)
+        prepared = prepare(demo.scene, models, q)
+        shared = time.perf_counter() - t0
+        p = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q, prepared=prepared)
         seconds = time.perf_counter() - t0
         plans: dict[str, tuple[Choices, set, Plan | None]] = {
             "hlp": (_choices_of(p), set(p.moved), p)
@@ -359,8 +363,8 @@ def evaluate_fold(
         if selector is not None:
             t0 = time.perf_counter()
             learned = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q,
-                           selector=selector)  # fmt: skip
-            seconds_learned = time.perf_counter() - t0
+                           selector=selector, prepared=prepared)  # fmt: skip
+            seconds_learned = shared + time.perf_counter() - t0
             plans["hlp_learned"] = (_choices_of(learned), set(learned.moved), learned)
             if on_learned is not None:
                 on_learned(demo, learned, selector)
