@@ -272,6 +272,11 @@ def _values(column: pa.ChunkedArray) -> np.ndarray:
     return array.to_numpy(zero_copy_only=False)[:, None]
 
 
+def _feature_stats(name: str, files: list[str]) -> dict[str, list]:
+    """`_stats` of one feature over every data file."""
+    return _stats(_values(pq.ParquetDataset(files).read(columns=[name]).column(name)))
+
+
 def _write_participant(
     participant: str, file_index: int, first: int, episodes: dict, ingest_dir: str, out: str
 ) -> list[dict]:
@@ -346,12 +351,23 @@ def _export(
     pd.DataFrame({"task_index": np.arange(len(tasks), dtype=np.int64)}, index=tasks).to_parquet(
         out / "meta" / "tasks.parquet"
     )
-    data = pq.ParquetDataset(sorted((out / "data").glob("*/*.parquet"))).read()
-    stats = {name: _stats(_values(data.column(name))) for name in FEATURES}
+    files = [str(f) for f in sorted((out / "data").glob("*/*.parquet"))]
+    stats = {}
+    for (name, _), result in run_tasks(  # the whole dataset's, one feature a task
+        _feature_stats,
+        [(name, files) for name in FEATURES],
+        workers=workers,
+        desc="export stats",
+        unit="feature",
+        quiet=quiet,
+    ):
+        stats[name] = result
+    stats = {name: stats[name] for name in FEATURES}
     (out / "meta" / "stats.json").write_text(json.dumps(stats, indent=2))
     total = int(eps["length"].sum())
-    if data.num_rows != total:
-        raise ValueError(f"{out}: wrote {data.num_rows} frames, trials.parquet has {total}")
+    written = sum(pq.ParquetFile(f).metadata.num_rows for f in files)
+    if written != total:
+        raise ValueError(f"{out}: wrote {written} frames, trials.parquet has {total}")
     info = {
         "codebase_version": CODEBASE_VERSION,
         "robot_type": ROBOT_TYPE,
