@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -189,6 +191,29 @@ def test_two_trainings_give_byte_identical_model_files(sample_segment, sample_mo
     assert first == second
     differ = [str(p) for p in first if (sample_models / p).read_bytes() != (again / p).read_bytes()]
     assert not differ, differ
+
+
+def test_a_lone_split_unvalidated_gives_the_same_models(sample_segment, tmp_path):
+    """The select stage's inner learners (one split) skip scoring their validation rows:
+    the same model files; only the cards say they were not validated."""
+    from conftest import SMALL_TRAIN
+
+    from pipeline.params import TrainParams
+    from pipeline.train.fold import train_fold
+
+    params = TrainParams(**{**SMALL_TRAIN, "mc_splits": 1})
+    people = ["sub_01", "sub_02", "sub_03", "sub_04"]
+    for validate in (True, False):
+        train_fold(sample_segment, tmp_path / str(validate), "corrected", 1000, people, params,
+                   validate=validate)  # fmt: skip
+    folder = {v: tmp_path / str(v) / "corrected" / "fold_1000" for v in (True, False)}
+    models = sorted(p.name for p in folder[True].glob("*.skops"))
+    assert len(models) == len(L.MODELS)
+    for name in models:
+        assert (folder[True] / name).read_bytes() == (folder[False] / name).read_bytes(), name
+    card = json.loads((folder[False] / "path.json").read_text())
+    assert card["validation"] == [L.NOT_VALIDATED] and card["chosen_split"] == 0
+    assert "total" in json.loads((folder[True] / "path.json").read_text())["validation"][0]
 
 
 def test_merged_duplicates_train_the_same_svm():

@@ -50,7 +50,7 @@ def group_candidates(
     inner_fold = 1000 + 10 * fold + group  # its own random stream (train.fold.fold_seed)
     elements, paths = [], []
     with tempfile.TemporaryDirectory(prefix="hlp-select-") as tmp:
-        train_fold(seg_dir, tmp, mode, inner_fold, rest, inner)
+        train_fold(seg_dir, tmp, mode, inner_fold, rest, inner, validate=False)
         models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode, inner_fold, held)
         for demo, p, agreements in planned_candidates(ingest_dir, seg_dir, mode, held, models):
             key = {"participant": demo.participant, "trial": demo.trial}

@@ -43,6 +43,7 @@ class Fit:
     y: np.ndarray
     split: L.Split
     active_set: int
+    validate: bool = True
 
 
 def fold_seed(seed: int, mode: str, fold: int) -> np.random.Generator:
@@ -93,7 +94,7 @@ def run_fit(fit: Fit):
     """One split's model and validation scores."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # L-BFGS at a bound: the kernel is on the card
-        return L.fit_split(fit.x, fit.y, fit.split, fit.active_set)
+        return L.fit_split(fit.x, fit.y, fit.split, fit.active_set, fit.validate)
 
 
 def save_fold(
@@ -135,10 +136,22 @@ def save_fold(
 
 
 def train_fold(
-    seg_dir: str, out_dir: str, mode: str, fold: int, participants: list[str], params: TrainParams
+    seg_dir: str,
+    out_dir: str,
+    mode: str,
+    fold: int,
+    participants: list[str],
+    params: TrainParams,
+    validate: bool = True,
 ) -> dict:
-    """Train every learner of one mode and fold in this process; save; return scores."""
-    done = {fit: run_fit(fit) for fit in fold_fits(seg_dir, mode, fold, participants, params)}
+    """Train every learner of one mode and fold in this process; save; return scores.
+    `validate=False` skips scoring the validation rows where a learner has one split (a
+    select stage's inner learners: nothing to choose, and their cards are not kept); the
+    models are the same."""
+    fits = fold_fits(seg_dir, mode, fold, participants, params)
+    if not validate and params.mc_splits == 1:
+        fits = [dataclasses.replace(f, validate=False) for f in fits]
+    done = {fit: run_fit(fit) for fit in fits}
     return save_fold(out_dir, mode, fold, participants, params, done, fold_inputs(seg_dir, mode))
 
 

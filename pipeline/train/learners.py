@@ -184,12 +184,20 @@ def draw_splits(
     return out
 
 
-def fit_split(x: np.ndarray, y: np.ndarray, split: Split, active_set: int = 1000):
-    """Fit one split's model and score it on its validation rows: (model, scores)."""
+NOT_VALIDATED = {"validated": False}
+
+
+def fit_split(
+    x: np.ndarray, y: np.ndarray, split: Split, active_set: int = 1000, validate: bool = True
+):
+    """Fit one split's model and score it on its validation rows: (model, scores). Without
+    `validate` the scores are `NOT_VALIDATED` (for a lone split, nothing to choose between)."""
     val = split.w_val > 0
     if split.kind == "arm":
         train = split.w_train > 0
         model = SubsetGPR(active_set, split.seed).fit(x[train], y[train])
+        if not validate:
+            return model, NOT_VALIDATED
         pred = model.predict(x[val])
         ok = np.isfinite(pred)
         rmse = float(np.sqrt(np.mean((pred[ok] - y[val][ok]) ** 2)))
@@ -198,9 +206,13 @@ def fit_split(x: np.ndarray, y: np.ndarray, split: Split, active_set: int = 1000
         model = fit_weighted(
             SVC(kernel="linear", C=1.0, decision_function_shape="ovo"), x, y, split.w_train
         )
+        if not validate:
+            return model, NOT_VALIDATED
         total = _weighted_accuracy(predict_distinct(model, x[val]), y[val], split.w_val[val])
         return model, {"total": total, "train_rows": int((split.w_train > 0).sum())}
     model = fit_weighted(binary_svm(), x, y, split.w_train)
+    if not validate:
+        return model, NOT_VALIDATED
     pred = predict_distinct(model, x[val])
     yv, wv = y[val], split.w_val[val]
     return model, {
@@ -214,7 +226,9 @@ def fit_split(x: np.ndarray, y: np.ndarray, split: Split, active_set: int = 1000
 
 def choose(kind: str, scores: list[dict]) -> int:
     """The kept split: §7.2's selection (binary), best accuracy (direction), least
-    validation RMSE (arm)."""
+    validation RMSE (arm); a lone split is kept, validated or not."""
+    if len(scores) == 1:
+        return 0
     if kind == "arm":
         return int(np.argmin([s["rmse"] for s in scores]))
     if kind == "direction":
