@@ -184,7 +184,7 @@ def draw_splits(
     return out
 
 
-NOT_VALIDATED = {"validated": False}
+NOT_VALIDATED = {"validated": False}  # a lone split's scores (each fit gets a copy)
 
 
 def fit_split(
@@ -197,7 +197,7 @@ def fit_split(
         train = split.w_train > 0
         model = SubsetGPR(active_set, split.seed).fit(x[train], y[train])
         if not validate:
-            return model, NOT_VALIDATED
+            return model, dict(NOT_VALIDATED)
         pred = model.predict(x[val])
         ok = np.isfinite(pred)
         rmse = float(np.sqrt(np.mean((pred[ok] - y[val][ok]) ** 2)))
@@ -207,12 +207,12 @@ def fit_split(
             SVC(kernel="linear", C=1.0, decision_function_shape="ovo"), x, y, split.w_train
         )
         if not validate:
-            return model, NOT_VALIDATED
+            return model, dict(NOT_VALIDATED)
         total = _weighted_accuracy(predict_distinct(model, x[val]), y[val], split.w_val[val])
         return model, {"total": total, "train_rows": int((split.w_train > 0).sum())}
     model = fit_weighted(binary_svm(), x, y, split.w_train)
     if not validate:
-        return model, NOT_VALIDATED
+        return model, dict(NOT_VALIDATED)
     pred = predict_distinct(model, x[val])
     yv, wv = y[val], split.w_val[val]
     return model, {
