@@ -88,8 +88,6 @@ def work_floor(source: Path, out: Path) -> dict[str, float]:
     from mcap.records import Chunk
     from mcap.stream_reader import StreamReader
 
-    from pipeline.params import IngestParams
-
     times = {}
     with zipfile.ZipFile(source) as zf:
         infos = [i for i in zf.infolist() if i.filename.endswith(".csv")]

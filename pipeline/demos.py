@@ -85,7 +85,14 @@ def participant_tables(ingest_dir: Path, participant: str, trials: list[int]) ->
     )
 
 
-def _inputs(ingest_dir, participant, trials, mirror_left, build, tables):
+def _inputs(
+    ingest_dir: Path,
+    participant: str,
+    trials: list[dict],
+    mirror_left: bool,
+    build,
+    tables: ParticipantTables | None,
+):
     """Per trial row: (row, input, final positions, None) built by `build` from its frames,
     objects and interactions, or (row, None, {}, Rejected)."""
     if tables is None:

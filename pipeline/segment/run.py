@@ -44,9 +44,8 @@ def segment_participant(
     plain = None
     ingest_dir = Path(ingest_dir)
     paper_trials = [r for r in trials if r["block"] == "structured"]
-    general = any(quirks(m).general_layout for m in modes)
-    read = [r["trial"] for r in (trials if general else paper_trials)]
-    inputs = participant_tables(ingest_dir, participant, read)  # one read for every mode
+    # one read of every trial given (`run` gives the blocks its modes take) for every mode
+    inputs = participant_tables(ingest_dir, participant, [r["trial"] for r in trials])
     for mode in modes:
         q = quirks(mode)
         if q.general_layout:
