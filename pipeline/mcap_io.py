@@ -81,6 +81,9 @@ _MESSAGE_HEADER = np.dtype(
 )  # packed: 31 bytes, the fixed part of an MCAP Message record
 
 
+_INDEX_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("bytes", "<u4")])
+
+
 @dataclasses.dataclass(frozen=True)
 class Track:
     """One channel: its topic, its Foxglove schema name, sample times and one JSON document
@@ -284,7 +287,7 @@ def _message_records(tracks: list[Track]) -> tuple[pa.Array, np.ndarray, np.ndar
     """All message records in time order, with the channel id and log time of each."""
     sizes = [len(t.payloads) for t in tracks]
     n = sum(sizes)
-    payloads = pa.concat_arrays([t.payloads.cast(pa.binary()) for t in tracks])
+    payloads = pa.concat_arrays([t.payloads.view(pa.binary()) for t in tracks])
     lengths = pc.binary_length(payloads).to_numpy(zero_copy_only=False).astype(np.uint64)
     channel = np.repeat(np.arange(1, len(tracks) + 1, dtype=np.uint16), sizes)
     time = np.concatenate([t.log_time_ns for t in tracks]).astype(np.uint64)
@@ -321,22 +324,16 @@ def write_mcap(
     """
     names = list(dict.fromkeys(t.schema for t in tracks))
     schemas = b"".join(_schema_record(i, n) for i, n in enumerate(names, start=1))
-    channels = [
-        Channel(
-            id=i,
-            schema_id=names.index(t.schema) + 1,
-            topic=t.topic,
-            message_encoding="json",
-            metadata={"frame": WORLD},
-        )
-        for i, t in enumerate(tracks, start=1)
-    ]
+    channel_schemas = [names.index(t.schema) + 1 for t in tracks]
     records, record_channels, record_times = _message_records(tracks)
     offsets = np.asarray(records.buffers()[1]).view(np.int32)[
         records.offset : records.offset + len(records) + 1
     ]
     data = records.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]]
-    channel_records = b"".join(_record(c) for c in channels)
+    channel_records = b"".join(
+        _channel_record(i, schema_id, t.topic)
+        for i, (schema_id, t) in enumerate(zip(channel_schemas, tracks, strict=True), start=1)
+    )
     prefix = schemas + channel_records
     chunk_body = prefix + data
     msg_offsets = (offsets[:-1] - offsets[0] + len(prefix)).astype(np.uint64)
@@ -364,7 +361,7 @@ def write_mcap(
     out += chunk
 
     index_start = len(out)
-    index_offsets = _message_indexes(out, channels, record_channels, record_times, msg_offsets)
+    index_offsets = _message_indexes(out, len(tracks), record_channels, record_times, msg_offsets)
     index_length = len(out) - index_start
 
     metadata_indexes = []
@@ -377,15 +374,13 @@ def write_mcap(
     stats = Statistics(
         message_count=len(records),
         schema_count=len(names),
-        channel_count=len(channels),
+        channel_count=len(tracks),
         attachment_count=0,
         metadata_count=len(metadata),
         chunk_count=1,
         message_start_time=t0,
         message_end_time=t1,
-        channel_message_counts={
-            c.id: len(t.payloads) for c, t in zip(channels, tracks, strict=True)
-        },
+        channel_message_counts={i: len(t.payloads) for i, t in enumerate(tracks, start=1)},
     )
     chunk_index = ChunkIndex(
         message_start_time=t0,
@@ -404,20 +399,37 @@ def write_mcap(
     return len(records)
 
 
-def _message_indexes(out: bytearray, channels, record_channels, record_times, msg_offsets):
-    """Append one message index record per channel ((log_time, offset-in-chunk) pairs);
-    return channel id -> the record's offset."""
+@functools.cache
+def _channel_record(channel_id: int, schema_id: int, topic: str) -> bytes:
+    """The MCAP Channel record of one topic (JSON messages, frame `world`)."""
+    channel = Channel(
+        id=channel_id,
+        schema_id=schema_id,
+        topic=topic,
+        message_encoding="json",
+        metadata={"frame": WORLD},
+    )
+    return _record(channel)
+
+
+def _message_indexes(out: bytearray, n_channels: int, record_channels, record_times, msg_offsets):
+    """Append one message index record per channel 1..n_channels ((log_time, offset-in-chunk)
+    pairs, in the records' order); return channel id -> the record's offset."""
+    by_channel = np.argsort(record_channels, kind="stable")  # each channel's records, in order
+    pairs = np.empty((len(by_channel), 2), dtype="<u8")
+    pairs[:, 0] = record_times[by_channel]
+    pairs[:, 1] = msg_offsets[by_channel]
+    ends = np.searchsorted(record_channels[by_channel], np.arange(1, n_channels + 1), "right")
     index_offsets: dict[int, int] = {}
-    for channel in channels:
-        mask = record_channels == channel.id
-        pairs = np.empty((int(mask.sum()), 2), dtype="<u8")
-        pairs[:, 0] = record_times[mask]
-        pairs[:, 1] = msg_offsets[mask]
-        body = pairs.tobytes()
-        index_offsets[channel.id] = len(out)
-        out += bytes([Opcode.MESSAGE_INDEX])
-        out += np.array([2 + 4 + len(body)], "<u8").tobytes()
-        out += np.array([channel.id], "<u2").tobytes() + np.array([len(body)], "<u4").tobytes()
+    start = 0
+    for channel_id, end in enumerate(ends.tolist(), start=1):
+        body = pairs[start:end].tobytes()
+        start = end
+        index_offsets[channel_id] = len(out)
+        head = np.array(
+            [(Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body))], _INDEX_HEAD
+        )
+        out += head.tobytes()
         out += body
     return index_offsets
 

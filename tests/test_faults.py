@@ -201,9 +201,10 @@ def test_a_file_size_limit_is_one_line_and_keeps_the_previous_output(small_tree,
     out = tmp_path / "out"
     ingest(IngestParams(workers=1), small_tree, out, quiet=True)
     before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    largest = max(p.stat().st_size for p in out.rglob("*") if p.is_file())
 
-    def limit():
-        resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+    def limit():  # below the largest output file, so writing it must fail
+        resource.setrlimit(resource.RLIMIT_FSIZE, (largest // 2, largest // 2))
 
     done = subprocess.run(
         [sys.executable, "-m", "pipeline.cli", "ingest", "--source", str(small_tree),

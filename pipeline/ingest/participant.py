@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pipeline import mcap_io, schemas
@@ -53,6 +52,12 @@ LOG = pa.schema(
         ("interaction_type", pa.string()),
     ]
 )
+
+
+# Frames columns written dictionary-encoded: keys, counters and flags. The tracks are written
+# plain: a dictionary of ~90,000 distinct values a column costs time and bytes (-24% and
+# -22% for a participant's file, measured on sub_03).
+_DICTIONARY_COLUMNS = [f.name for f in schemas.FRAMES if not pa.types.is_floating(f.type)]
 
 
 @dataclasses.dataclass
@@ -186,12 +191,7 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
             continue
         row.update(trial.summary)
         keys = {"participant": participant, "trial": tf.trial}
-        n = trial.frames.num_rows
-        frames.append(
-            trial.frames.append_column(
-                "participant", pa.array([participant] * n, pa.string())
-            ).append_column("trial", pa.array(np.full(n, tf.trial, np.int16)))
-        )
+        frames.append((tf.trial, trial.frames))
         objects.extend({**r, **keys} for r in (*trial.grid, *trial.scene))
         interactions.extend({**e, **keys} for e in trial.events)
         tracks, n_held = foxglove.trial_channels(
@@ -207,8 +207,13 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
         held += n_held
         transforms += sum(len(t.payloads) for t in tracks if t.schema == mcap_io.FRAME_TRANSFORMS)
     if frames:
-        table = schemas.conform(pa.concat_tables(frames), schemas.FRAMES, "frames")
-        pq.write_table(table, out / "frames" / f"{participant}.parquet", compression="zstd")
+        table = schemas.conform(_frames_table(participant, frames), schemas.FRAMES, "frames")
+        pq.write_table(
+            table,
+            out / "frames" / f"{participant}.parquet",
+            compression="zstd",
+            use_dictionary=_DICTIONARY_COLUMNS,
+        )
     return ParticipantResult(
         participant=participant,
         trials=list(rows.values()),
@@ -221,6 +226,20 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
         ignored_files=ignored,
         problems=problems,
     )
+
+
+def _frames_table(participant: str, trials: list[tuple[int, dict[str, np.ndarray]]]) -> pa.Table:
+    """The participant's frames: each ok trial's columns (`_track_columns`), in trial order,
+    made into Arrow arrays once."""
+    counts = [len(columns["frame"]) for _, columns in trials]
+    arrays = {
+        name: pa.array(v, from_pandas=v.dtype == np.float64 and name != "time")  # NaN: null
+        for name in trials[0][1]
+        for v in [np.concatenate([columns[name] for _, columns in trials])]
+    }
+    arrays["participant"] = pa.array([participant] * sum(counts), pa.string())
+    arrays["trial"] = pa.array(np.repeat([t for t, _ in trials], counts).astype(np.int16))
+    return pa.table(arrays)
 
 
 def _table(rows: list[dict], schema: pa.Schema, name: str) -> pa.Table:
@@ -266,6 +285,8 @@ class _Batches:
         )
         self.layouts = parse_many([f for tf in pending for f in (tf.grid, tf.scene)], LAYOUT)
         self.logs = parse_many([tf.log for tf in pending], LOG, nullable=frozenset({"end_time"}))
+        self.layout_rows = self.layouts.table.to_pylist()
+        self.log_rows = self.logs.table.to_pylist()
         self.pose = _PoseArrays(self.movement)
         self.documents = foxglove.MovementDocuments(
             self.pose.text,
@@ -292,9 +313,10 @@ class _Batches:
 
 @dataclasses.dataclass
 class AssembledTrial:
-    """One ok trial: frames (wide), tracked bodies, layout rows, log rows, trial-row fields."""
+    """One ok trial: frames (wide columns), tracked bodies, layout rows, log rows, trial-row
+    fields."""
 
-    frames: pa.Table
+    frames: dict[str, np.ndarray]
     movement: dict[str, tuple[int, int]]  # body key -> (start, rows) in the parsed batch
     grid: list[dict]
     scene: list[dict]
@@ -307,20 +329,20 @@ def _assemble(tf: TrialFiles, movement, grid_part, scene_part, log_part, batches
     for part in (*movement.values(), grid_part, scene_part, log_part):
         if isinstance(part, Fault):
             raise TrialFault(part.code, part.message)
-    frames = _assemble_tracks(tf, movement, batches.pose)
+    frames = _track_columns(tf, movement, batches.pose)
     grid, scene = _layout_rows(
-        tf, _rows(batches.layouts.table, grid_part), _rows(batches.layouts.table, scene_part)
+        tf, _rows(batches.layout_rows, grid_part), _rows(batches.layout_rows, scene_part)
     )
-    events = _log_rows(tf, _rows(batches.logs.table, log_part))
-    n = frames.num_rows
-    time = frames.column("time").to_numpy()
+    events = _log_rows(tf, _rows(batches.log_rows, log_part))
+    time = frames["time"]
+    n = len(time)
     target = next(r for r in grid if r["kind"] == "target")
     start = next((r for r in scene if r["object"] == "StartPoint"), None)
     summary = dict(
         n_samples=n,
         t_first=float(time[0]),
         duration=float(time[-1] - time[0]),
-        n_repeated=sum(int(pc.sum(frames[f"{b}_repeated"]).as_py()) for b in TRACKERS.values()),
+        n_repeated=sum(int(frames[f"{b}_repeated"].sum()) for b in TRACKERS.values()),
         n_short_object_files=sum(1 for s, p in movement.items() if s in OBJECTS and p[1] < n),
         n_interactions=len(events),
         n_obstacles=sum(1 for r in grid if r["kind"] == "obstacle"),
@@ -370,8 +392,9 @@ class _PoseArrays:
         self.pose = np.column_stack([batch.values[n] for n in POSE_FIELDS])
 
 
-def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
-    """The trial's frames (wide, one row per tracker sample)."""
+def _track_columns(tf: TrialFiles, parts: dict, pose: _PoseArrays) -> dict[str, np.ndarray]:
+    """The trial's frames columns (wide, one row per tracker sample; NaN where an object file
+    has no row)."""
     t_start, n = parts["HandTracker"]
     time = pose.time[t_start : t_start + n]
     step = np.diff(time)
@@ -411,11 +434,7 @@ def _assemble_tracks(tf: TrialFiles, parts: dict, pose: _PoseArrays):
             repeated = np.zeros(n, dtype=bool)
             repeated[1:] = (block[1:] == block[:-1]).all(axis=1)
             columns[f"{key}_repeated"] = repeated
-    arrays = {  # a NaN pose (the object's missing last row) is null
-        name: pa.array(v, from_pandas=v.dtype == np.float64 and name != "time")
-        for name, v in columns.items()
-    }
-    return pa.table(arrays)
+    return columns
 
 
 def _layout_rows(tf: TrialFiles, grid: list[dict], scene: list[dict]):
@@ -456,9 +475,9 @@ def _layout_rows(tf: TrialFiles, grid: list[dict], scene: list[dict]):
     return grid, scene
 
 
-def _rows(table: pa.Table, part) -> list[dict]:
+def _rows(rows: list[dict], part: tuple[int, int]) -> list[dict]:
     start, n = part
-    return table.slice(start, n).to_pylist()
+    return rows[start : start + n]
 
 
 def _log_rows(tf: TrialFiles, events: list[dict]) -> list[dict]:
