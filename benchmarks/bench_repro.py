@@ -4,7 +4,9 @@ Clones this repository's HEAD beside it (so `../shared` resolves as in the repos
 installs nothing (the current environment runs it, the clone's code first on PYTHONPATH),
 runs every stage of dvc.yaml in the pipeline's order with `dvc repro --single-item`, and
 prints each stage's wall and CPU seconds (its children's), its target and the ratio, then
-the whole run's.
+the whole run's. `own s` is the time the stage's command reports on its last line (its work,
+from after its imports); the rest of the wall time is DVC's (reading dvc.yaml and dvc.lock,
+hashing the outputs into its cache) and the interpreter's start-up.
 
     python benchmarks/bench_repro.py [--keep] [--stages ingest segment ...]
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import resource
 import shutil
 import subprocess
@@ -37,22 +40,27 @@ def _order(dvc_yaml: Path) -> list[str]:
     return list(yaml.safe_load(dvc_yaml.read_text())["stages"])
 
 
-def _run(stage: str, cwd: Path) -> tuple[float, float, int]:
-    """(wall s, children's CPU s, exit code) of `dvc repro --single-item <stage>`."""
+_OWN_TIME = re.compile(rb"^\w+: .*?([0-9]+\.[0-9]) s$", re.MULTILINE)
+
+
+def _run(stage: str, cwd: Path) -> tuple[float, float, float | None, int]:
+    """(wall s, children's CPU s, the command's own s, exit code) of
+    `dvc repro --single-item <stage>`."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     env = {**os.environ, "PYTHONPATH": str(cwd)}  # the clone's code, not an editable install's
-    code = subprocess.run(
+    done = subprocess.run(
         ["dvc", "repro", "--single-item", stage],
         cwd=cwd,
         env=env,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    ).returncode
+        stderr=subprocess.PIPE,
+    )
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, code
+    own = _OWN_TIME.findall(done.stderr)
+    return wall, cpu, float(own[-1]) if own else None, done.returncode
 
 
 def main() -> int:
@@ -66,14 +74,18 @@ def main() -> int:
         stages = args.stages or _order(clone / "dvc.yaml")
         times: dict[str, float] = {}
         print(f"fresh clone of {REPO.name} HEAD in {clone}", flush=True)
-        print(f"{'stage':10s} {'wall s':>8s} {'cpu s':>8s} {'target s':>9s} {'ratio':>6s}")
+        print(
+            f"{'stage':10s} {'wall s':>8s} {'cpu s':>8s} {'target s':>9s} {'ratio':>6s} "
+            f"{'own s':>7s} {'dvc+start s':>11s}"
+        )
         for stage in stages:
-            wall, cpu, code = _run(stage, clone)
+            wall, cpu, own, code = _run(stage, clone)
             times[stage] = wall
             target = TARGETS_S.get(stage)
             ratio = f"{wall / target:6.2f}" if target else "     -"
             shown = f"{target:9.0f}" if target else "        -"
-            print(f"{stage:10s} {wall:8.1f} {cpu:8.1f} {shown} {ratio}", flush=True)
+            split = f"{own:7.1f} {wall - own:11.1f}" if own is not None else f"{'?':>7s} {'?':>11s}"
+            print(f"{stage:10s} {wall:8.1f} {cpu:8.1f} {shown} {ratio} {split}", flush=True)
             if code:
                 print(f"dvc repro {stage} failed (exit {code})", file=sys.stderr)
                 return code

@@ -259,17 +259,25 @@ def line_strip_payloads(
     """`foxglove.SceneUpdate` documents, each replacing entity `entity_id` (frame `world`)
     with one line strip through `points`: per point, its `Vector3` documents [m]. The
     document is `scene_update([entity(...)])`'s, its time and points spliced in as text."""
+    before, middle, after = _line_strip_template(entity_id, thickness_m, tuple(rgba_255))
+    parts: list = [before + '{"sec":', stamps[0], ',"nsec":', stamps[1], "}" + middle + "["]
+    for i, point in enumerate(points):
+        parts += [",", point] if i else [point]
+    parts.append("]" + after)
+    return _join(parts)
+
+
+@functools.cache
+def _line_strip_template(entity_id: str, thickness_m: float, rgba_255: tuple) -> tuple[str, ...]:
+    """`line_strip_payloads`' document as the text before its time, between its time and
+    points, and after its points."""
     strip = line(LINE_STRIP, _POINTS, thickness_m, rgba_255)
     template = scene_update(
         [{**entity(0, entity_id, WORLD, {}, lines=[strip]), "timestamp": _STAMP}]
     )
     before, rest = template.decode().split(f'"{_STAMP}"')
     middle, after = rest.split(f'"{_POINTS}"')
-    parts: list = [before + '{"sec":', stamps[0], ',"nsec":', stamps[1], "}" + middle + "["]
-    for i, point in enumerate(points):
-        parts += [",", point] if i else [point]
-    parts.append("]" + after)
-    return _join(parts)
+    return before, middle, after
 
 
 def seconds_to_ns(seconds: np.ndarray) -> np.ndarray:
