@@ -43,19 +43,34 @@ def extent_to_display(width: float, height: float, depth: float) -> tuple[float,
     return (width, depth, height)
 
 
+def _axis_quaternions(axis: int, angle_rad: np.ndarray) -> np.ndarray:
+    q = np.zeros((*angle_rad.shape, 4))
+    q[..., axis] = np.sin(angle_rad / 2)
+    q[..., 3] = np.cos(angle_rad / 2)
+    return q
+
+
+def quaternion_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product p q of (x, y, z, w) quaternions, shape (..., 4)."""
+    px, py, pz, pw = np.moveaxis(p, -1, 0)
+    qx, qy, qz, qw = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+            pw * qw - px * qx - py * qy - pz * qz,
+        ],
+        axis=-1,
+    )
+
+
 def display_quaternions(euler_deg_unity: np.ndarray) -> np.ndarray:
     """Unity Euler angles (rot_x, rot_y, rot_z) [deg], shape (n, 3) -> display-frame
-    orientations as unit quaternions (x, y, z, w), shape (n, 4), with w >= 0.
-
-    The Hamilton product Qz(-rot_y) Qx(-rot_x) Qy(-rot_z) of the three one-axis quaternions,
-    written out without the terms that are exact zeros."""
-    half = -np.radians(np.asarray(euler_deg_unity, dtype=np.float64)) / 2
-    sx, sz, sy = np.sin(half).T  # about display x (rot_x), z (rot_y), y (rot_z)
-    cx, cz, cy = np.cos(half).T
-    rx, ry, rz, rw = cz * sx, sz * sx, sz * cx, cz * cx  # Qz Qx
-    q = np.empty((len(half), 4))
-    q[:, 0] = rx * cy - rz * sy
-    q[:, 1] = rw * sy + ry * cy
-    q[:, 2] = rx * sy + rz * cy
-    q[:, 3] = rw * cy - ry * sy
+    orientations as unit quaternions (x, y, z, w), shape (n, 4), with w >= 0."""
+    a = -np.radians(np.asarray(euler_deg_unity, dtype=np.float64))
+    q = quaternion_product(
+        quaternion_product(_axis_quaternions(2, a[:, 1]), _axis_quaternions(0, a[:, 0])),
+        _axis_quaternions(1, a[:, 2]),
+    )
     return np.where(q[:, 3:] < 0, -q, q)

@@ -23,15 +23,14 @@ class Columns:
     def __init__(self, schema: pa.Schema):
         self.schema = schema
         self._cols: dict[str, list] = defaultdict(list)
+        self._is_list = [(f.name, pa.types.is_list(f.type)) for f in schema]
         self.rows = 0
 
     def add(self, n: int, **values) -> None:
         """Append n rows; scalars are repeated, arrays must have length n."""
-        for name in self.schema.names:
+        for name, is_list in self._is_list:
             v = values[name]
-            if isinstance(v, np.ndarray | list | tuple) and not (
-                pa.types.is_list(self.schema.field(name).type) and n == 1
-            ):
+            if isinstance(v, np.ndarray | list | tuple) and not (is_list and n == 1):
                 self._cols[name].extend(list(v))
             else:
                 self._cols[name].extend([v] * n)
