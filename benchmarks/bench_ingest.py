@@ -22,6 +22,7 @@ from pathlib import Path
 
 import psutil
 
+from pipeline.ingest.participant import FRAMES_PARQUET
 from pipeline.ingest.run import run
 from pipeline.params import IngestParams
 
@@ -80,8 +81,8 @@ def work_floor(source: Path, out: Path) -> dict[str, float]:
     """The work any ingest with these outputs does, each part timed on one core [s]:
     unzip every CSV; parse each participant's files of one header in one pyarrow call (the
     bodies joined, every column float where it can be); encode the frames Parquet written
-    (`out/frames`, same compression); zstd and CRC the MCAP files' chunks (`out/mcap`, the
-    same level, on the uncompressed bodies)."""
+    (`out/frames`, with the ingest's own write options); zstd and CRC the MCAP files' chunks
+    (`out/mcap`, the same level, on the uncompressed bodies)."""
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
     import zstandard
@@ -108,7 +109,7 @@ def work_floor(source: Path, out: Path) -> dict[str, float]:
     tables = [pq.read_table(f) for f in sorted((out / "frames").glob("*.parquet"))]
     t0 = time.perf_counter()
     for table in tables:
-        pq.write_table(table, io.BytesIO(), compression="zstd")
+        pq.write_table(table, io.BytesIO(), **FRAMES_PARQUET)
     times["frames parquet"] = time.perf_counter() - t0
     level = IngestParams().mcap_zstd_level
     bodies = []

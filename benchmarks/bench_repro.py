@@ -40,7 +40,7 @@ def _order(dvc_yaml: Path) -> list[str]:
     return list(yaml.safe_load(dvc_yaml.read_text())["stages"])
 
 
-_OWN_TIME = re.compile(rb"^\w+: .*?([0-9]+\.[0-9]) s$", re.MULTILINE)
+_OWN_TIME = re.compile(rb"^\w+(?: \w+)?: .*?([0-9]+\.[0-9]) s$", re.MULTILINE)
 
 
 def _run(stage: str, cwd: Path) -> tuple[float, float, float | None, int]:

@@ -54,10 +54,13 @@ LOG = pa.schema(
 )
 
 
-# Frames columns written dictionary-encoded: keys, counters and flags. The tracks are written
-# plain: a dictionary of ~90,000 distinct values a column costs time and bytes (-24% and
-# -22% for a participant's file, measured on sub_03).
-_DICTIONARY_COLUMNS = [f.name for f in schemas.FRAMES if not pa.types.is_floating(f.type)]
+# How frames/<p>.parquet is written: zstd; the keys, counters and flags dictionary-encoded,
+# the float tracks plain (a dictionary of ~90,000 distinct values a column costs time and
+# bytes: -24% and -22% for a participant's file without it, measured on sub_03).
+FRAMES_PARQUET = {
+    "compression": "zstd",
+    "use_dictionary": [f.name for f in schemas.FRAMES if not pa.types.is_floating(f.type)],
+}
 
 
 @dataclasses.dataclass
@@ -208,12 +211,7 @@ def _ingest(source, participant, info, out: Path, compression, level) -> Partici
         transforms += sum(len(t.payloads) for t in tracks if t.schema == mcap_io.FRAME_TRANSFORMS)
     if frames:
         table = schemas.conform(_frames_table(participant, frames), schemas.FRAMES, "frames")
-        pq.write_table(
-            table,
-            out / "frames" / f"{participant}.parquet",
-            compression="zstd",
-            use_dictionary=_DICTIONARY_COLUMNS,
-        )
+        pq.write_table(table, out / "frames" / f"{participant}.parquet", **FRAMES_PARQUET)
     return ParticipantResult(
         participant=participant,
         trials=list(rows.values()),
