@@ -81,7 +81,9 @@ _MESSAGE_HEADER = np.dtype(
 )  # packed: 31 bytes, the fixed part of an MCAP Message record
 
 
-_INDEX_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("bytes", "<u4")])
+_INDEX_HEAD = np.dtype(
+    [("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("bytes", "<u4")]
+)  # packed: 15 bytes, the fixed part of an MCAP MessageIndex record (before its pairs)
 
 
 @dataclasses.dataclass(frozen=True)
