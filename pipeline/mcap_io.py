@@ -221,6 +221,23 @@ def scene_update(entities: list[dict]) -> bytes:
     return json.dumps({"deletions": [], "entities": entities}, separators=(",", ":")).encode()
 
 
+_ZERO_STAMP = '"timestamp":{"sec":0,"nsec":0}'  # an entity's first field, at time 0
+
+
+def entity_text(entity: dict) -> str:
+    """An `entity` as JSON text, for `scene_update_text`."""
+    return json.dumps(entity, separators=(",", ":"))
+
+
+def scene_update_text(entities: list[str], t_ns: int) -> bytes:
+    """`scene_update` of entities given as texts made at time 0 (`entity_text(entity(0,
+    ...))`), each stamped `t_ns` [ns]: the bytes `scene_update` gives for them made at t_ns."""
+    t = stamp(t_ns)
+    at = f'"timestamp":{{"sec":{t["sec"]},"nsec":{t["nsec"]}}}'
+    items = ",".join(e.replace(_ZERO_STAMP, at, 1) for e in entities)
+    return ('{"deletions":[],"entities":[' + items + "]}").encode()
+
+
 def log_document(t_ns: int, level: str, message: str, name: str) -> bytes:
     """A `foxglove.Log` document; level is 'info' or 'warning'."""
     t = stamp(t_ns)

@@ -9,11 +9,14 @@ import json
 import numpy as np
 import pyarrow as pa
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from mcap.reader import NonSeekingReader, make_reader
 from scipy.spatial.transform import Rotation
 
 from pipeline import mcap_io
 from pipeline.dataset import BODY_KEYS, POSE_FIELDS
+from pipeline.ingest import foxglove
 from pipeline.ingested import trial_frames as read_trial_frames
 from pipeline.mcap_check import check_file
 
@@ -238,3 +241,36 @@ def test_check_mcap_reports_an_unreadable_file_and_refuses_a_missing_path(tmp_pa
     assert "1 of 2 files" in captured.err
     assert main(["check-mcap", str(tmp_path / "nowhere")]) == 2
     assert "nowhere does not exist" in capsys.readouterr().err
+
+
+@given(
+    st.integers(0, 2**40),
+    st.lists(
+        st.tuples(st.text(max_size=8), st.floats(allow_nan=False), st.floats(-1, 1)), max_size=4
+    ),
+)
+def test_entities_made_once_and_stamped_are_the_documents_made_at_that_time(t_ns, items):
+    def make(t, name, x, y):
+        cube = {
+            "pose": mcap_io.pose((x, y, -0.0)),
+            "size": mcap_io.vector((1, 2, 3)),
+            "color": mcap_io.color((1, 2, 3, 4)),
+        }
+        return mcap_io.entity(t, name, mcap_io.WORLD, {"object": name}, cubes=[cube])
+
+    texts = [mcap_io.entity_text(make(0, *item)) for item in items]
+    made_then = mcap_io.scene_update([make(t_ns, *item) for item in items])
+    assert mcap_io.scene_update_text(texts, t_ns) == made_then
+
+
+def test_a_trials_scene_entities_tell_minus_zero_from_zero():
+    row = {"participant": "sub_01", "trial": 1, "block": "structured", "trial_type": "x",
+           "outcome": "Success"}  # fmt: skip
+    item = {"kind": "start", "object": "StartPoint", "x": 0.0, "y": 0.5, "z": 0.1,
+            "width": 0.1, "height": 0.1, "depth": 0.1}  # fmt: skip
+    documents = [
+        foxglove._scene(5, "", [], [{**item, "x": x}], row) for x in (0.0, -0.0, 0.0)
+    ]  # the second would be the first's cached text if -0.0 and 0.0 shared an entry
+    assert documents[0] == documents[2] != documents[1]
+    assert json.loads(documents[1])["entities"][0]["cubes"][0]["pose"]["position"]["x"] == 0.0
+    assert b'"x":-0.0' in documents[1]

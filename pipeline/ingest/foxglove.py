@@ -15,6 +15,8 @@ Channels (frame `world`: the display frame of `pipeline.display`, metres):
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pyarrow as pa
 
@@ -158,53 +160,15 @@ def _edges(centre, size, rgba) -> dict:
 
 def _scene(t0: int, hand_path: str, grid, scene, row) -> bytes:
     """The one SceneUpdate of the trial's layout, objects and arm joints."""
-    entities = []
-    for r in scene:
-        kind, name = r["kind"], r["object"]
-        meta = {"object": name, "kind": kind}
-        if kind == "table":
-            height = max(r["height"], 0.005)
-            centre = to_display([r["x"], r["y"] - height / 2, r["z"]])
-            size = extent_to_display(r["width"], height, r["depth"])
-        else:
-            centre = to_display([r["x"], r["y"], r["z"]])
-            size = extent_to_display(r["width"], r["height"], r["depth"])
-        if kind == "boundary":  # a wireframe, as in the rerun recording: the walls see-through
-            prim = {"lines": [_edges(centre, size, (*COLORS[kind][:3], 255))]}
-        else:
-            prim = {"cubes": [_cube(centre, size, COLORS[kind])]}
-        entities.append(mcap_io.entity(t0, name, mcap_io.WORLD, meta, **prim))
-    for r in grid:
-        key = OBJECTS[r["object"]]
-        size = extent_to_display(r["width"], r["height"], r["depth"])
-        meta = {"object": r["object"], "kind": r["kind"]}
-        if r["kind"] == "target":
-            prim = {
-                "cylinders": [
-                    {
-                        "pose": mcap_io.pose(),
-                        "size": mcap_io.vector(size),
-                        "bottom_scale": 1.0,
-                        "top_scale": 1.0,
-                        "color": mcap_io.color(COLORS["target"]),
-                    }
-                ]
-            }
-        else:
-            prim = {"cubes": [_cube((0, 0, 0), size, COLORS["obstacle"])]}
-        entities.append(mcap_io.entity(t0, r["object"], key, meta, **prim))
-    d = JOINT_DIAMETER_M
-    for joint in ARM:
-        sphere = {
-            "pose": mcap_io.pose(),
-            "size": mcap_io.vector((d, d, d)),
-            "color": mcap_io.color(COLORS["arm"]),
-        }
-        entities.append(
-            mcap_io.entity(t0, f"joint_{joint}", joint, {"body": joint}, spheres=[sphere])
-        )
-    path = mcap_io.line(mcap_io.LINE_STRIP, _HAND_PATH, PATH_THICKNESS_M, COLORS["hand_path"])
-    entities.append(mcap_io.entity(t0, "hand_path", mcap_io.WORLD, {"body": "hand"}, lines=[path]))
+    layout_keys = ("width", "height", "depth")
+    entities = [
+        _layout_entity(r["kind"], r["object"], *(repr(r[k]) for k in ("x", "y", "z", *layout_keys)))
+        for r in scene
+    ]
+    entities += [
+        _body_entity(r["object"], r["kind"], *(repr(r[k]) for k in layout_keys)) for r in grid
+    ]
+    entities += _arm_entities()
     table = next((r for r in scene if r["kind"] == "table"), None)
     if table is not None:
         label = {
@@ -215,10 +179,80 @@ def _scene(t0: int, hand_path: str, grid, scene, row) -> bytes:
             "color": mcap_io.color((255, 255, 255, 255)),
             "text": _title(row),
         }
-        entities.append(mcap_io.entity(t0, "label", mcap_io.WORLD, {}, texts=[label]))
+        entities.append(
+            mcap_io.entity_text(mcap_io.entity(0, "label", mcap_io.WORLD, {}, texts=[label]))
+        )
     # The hand's path (hundreds of points) goes in as text, the digits its tracker wrote.
-    document = mcap_io.scene_update(entities)
+    document = mcap_io.scene_update_text(entities, t0)
     return document.replace(f'"{_HAND_PATH}"'.encode(), f"[{hand_path}]".encode(), 1)
+
+
+# A trial's entities repeat from trial to trial (the room, the objects' sizes), so their texts
+# are made once. Each is keyed by its values' repr: -0.0 and 0.0 are equal floats (one cache
+# entry) but are written differently.
+
+
+@functools.lru_cache(maxsize=4096)
+def _layout_entity(kind: str, name: str, x: str, y: str, z: str, w: str, h: str, d: str) -> str:
+    """A scene item (table, wall, start, end) in `world`: its entity's text at time 0.
+    Position and extents [m] as the repr of their Unity values."""
+    x, y, z, w, h, d = (float(v) for v in (x, y, z, w, h, d))
+    meta = {"object": name, "kind": kind}
+    if kind == "table":
+        height = max(h, 0.005)
+        centre = to_display([x, y - height / 2, z])
+        size = extent_to_display(w, height, d)
+    else:
+        centre = to_display([x, y, z])
+        size = extent_to_display(w, h, d)
+    if kind == "boundary":  # a wireframe, as in the rerun recording: the walls see-through
+        prim = {"lines": [_edges(centre, size, (*COLORS[kind][:3], 255))]}
+    else:
+        prim = {"cubes": [_cube(centre, size, COLORS[kind])]}
+    return mcap_io.entity_text(mcap_io.entity(0, name, mcap_io.WORLD, meta, **prim))
+
+
+@functools.lru_cache(maxsize=4096)
+def _body_entity(name: str, kind: str, w: str, h: str, d: str) -> str:
+    """The target (cylinder) or an obstacle (box), locked to its body's frame: its entity's
+    text at time 0. Extents [m] as the repr of their Unity values."""
+    size = extent_to_display(float(w), float(h), float(d))
+    meta = {"object": name, "kind": kind}
+    if kind == "target":
+        prim = {
+            "cylinders": [
+                {
+                    "pose": mcap_io.pose(),
+                    "size": mcap_io.vector(size),
+                    "bottom_scale": 1.0,
+                    "top_scale": 1.0,
+                    "color": mcap_io.color(COLORS["target"]),
+                }
+            ]
+        }
+    else:
+        prim = {"cubes": [_cube((0, 0, 0), size, COLORS["obstacle"])]}
+    return mcap_io.entity_text(mcap_io.entity(0, name, OBJECTS[name], meta, **prim))
+
+
+@functools.cache
+def _arm_entities() -> tuple[str, ...]:
+    """The arm's joints (spheres locked to their frames) and the hand's path (its points a
+    placeholder): their entities' texts at time 0."""
+    d = JOINT_DIAMETER_M
+    entities = []
+    for joint in ARM:
+        sphere = {
+            "pose": mcap_io.pose(),
+            "size": mcap_io.vector((d, d, d)),
+            "color": mcap_io.color(COLORS["arm"]),
+        }
+        entities.append(
+            mcap_io.entity(0, f"joint_{joint}", joint, {"body": joint}, spheres=[sphere])
+        )
+    path = mcap_io.line(mcap_io.LINE_STRIP, _HAND_PATH, PATH_THICKNESS_M, COLORS["hand_path"])
+    entities.append(mcap_io.entity(0, "hand_path", mcap_io.WORLD, {"body": "hand"}, lines=[path]))
+    return tuple(mcap_io.entity_text(e) for e in entities)
 
 
 def _title(row: dict) -> str:
