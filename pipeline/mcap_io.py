@@ -173,6 +173,12 @@ def stamp(t_ns: int) -> dict:
     return {"sec": int(t_ns) // 1_000_000_000, "nsec": int(t_ns) % 1_000_000_000}
 
 
+def _stamp_text(t_ns: int) -> str:
+    """`stamp(t_ns)` as its JSON text."""
+    t = stamp(t_ns)
+    return f'{{"sec":{t["sec"]},"nsec":{t["nsec"]}}}'
+
+
 IDENTITY_POSE = {
     "position": {"x": 0.0, "y": 0.0, "z": 0.0},
     "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
@@ -221,7 +227,7 @@ def scene_update(entities: list[dict]) -> bytes:
     return json.dumps({"deletions": [], "entities": entities}, separators=(",", ":")).encode()
 
 
-_ZERO_STAMP = '"timestamp":{"sec":0,"nsec":0}'  # an entity's first field, at time 0
+_ZERO_STAMP = f'"timestamp":{_stamp_text(0)}'  # an entity's first field, at time 0
 
 
 def entity_text(entity: dict) -> str:
@@ -232,17 +238,15 @@ def entity_text(entity: dict) -> str:
 def scene_update_text(entities: list[str], t_ns: int) -> bytes:
     """`scene_update` of entities given as texts made at time 0 (`entity_text(entity(0,
     ...))`), each stamped `t_ns` [ns]: the bytes `scene_update` gives for them made at t_ns."""
-    t = stamp(t_ns)
-    at = f'"timestamp":{{"sec":{t["sec"]},"nsec":{t["nsec"]}}}'
+    at = f'"timestamp":{_stamp_text(t_ns)}'
     items = ",".join(e.replace(_ZERO_STAMP, at, 1) for e in entities)
     return ('{"deletions":[],"entities":[' + items + "]}").encode()
 
 
 def log_document(t_ns: int, level: str, message: str, name: str) -> bytes:
     """A `foxglove.Log` document; level is 'info' or 'warning'."""
-    t = stamp(t_ns)
     return (
-        f'{{"timestamp":{{"sec":{t["sec"]},"nsec":{t["nsec"]}}},"level":{LOG_LEVELS[level]},'
+        f'{{"timestamp":{_stamp_text(t_ns)},"level":{LOG_LEVELS[level]},'
         f'"message":{json.dumps(message)},"name":{json.dumps(name)},"file":"","line":0}}'
     ).encode()
 
@@ -351,15 +355,14 @@ def write_mcap(
     """
     names = list(dict.fromkeys(t.schema for t in tracks))
     schemas = b"".join(_schema_record(i, n) for i, n in enumerate(names, start=1))
-    channel_schemas = [names.index(t.schema) + 1 for t in tracks]
     records, record_channels, record_times = _message_records(tracks)
     offsets = np.asarray(records.buffers()[1]).view(np.int32)[
         records.offset : records.offset + len(records) + 1
     ]
     data = records.buffers()[2].to_pybytes()[offsets[0] : offsets[-1]]
     channel_records = b"".join(
-        _channel_record(i, schema_id, t.topic)
-        for i, (schema_id, t) in enumerate(zip(channel_schemas, tracks, strict=True), start=1)
+        _channel_record(i, names.index(t.schema) + 1, t.topic)
+        for i, t in enumerate(tracks, start=1)
     )
     prefix = schemas + channel_records
     chunk_body = prefix + data

@@ -352,17 +352,16 @@ def _export(
         out / "meta" / "tasks.parquet"
     )
     files = [str(f) for f in sorted((out / "data").glob("*/*.parquet"))]
-    stats = {}
-    for (name, _), result in run_tasks(  # the whole dataset's, one feature a task
+    done = run_tasks(  # the whole dataset's, one feature a task
         _feature_stats,
         [(name, files) for name in FEATURES],
         workers=workers,
         desc="export stats",
         unit="feature",
         quiet=quiet,
-    ):
-        stats[name] = result
-    stats = {name: stats[name] for name in FEATURES}
+    )
+    by_feature = {name: result for (name, _), result in done}
+    stats = {name: by_feature[name] for name in FEATURES}
     (out / "meta" / "stats.json").write_text(json.dumps(stats, indent=2))
     total = int(eps["length"].sum())
     written = sum(pq.ParquetFile(f).metadata.num_rows for f in files)
