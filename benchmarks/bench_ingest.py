@@ -3,8 +3,9 @@
 Targets: at most 30 s wall on this 2-core machine, peak memory under 4 GiB.
 With --floors, what bounds it, each part on one core on the same archive: unzipping every
 member; parsing each CSV on its own with pyarrow; and the work any ingest with these outputs
-does (unzip, a participant's files of one header parsed in one call, the frames Parquet
-encoded, the MCAP chunks compressed and checksummed), against which the ratio is printed.
+does (unzip, a participant's files of one header parsed in one call, the movement channels'
+JSON documents made in whole-column calls, the frames Parquet encoded, the MCAP chunks
+compressed and checksummed), against which the ratio is printed.
 
     python benchmarks/bench_ingest.py [--source ZIP] [--floors]
 """
@@ -77,10 +78,66 @@ def floors(source: Path) -> tuple[float, float]:
     return unzip, time.perf_counter() - t0
 
 
+def documents_floor(source: Path) -> float:
+    """The movement channels' JSON documents of every participant made in bulk, on one core
+    [s]: its FrameTransforms (`foxglove.MovementDocuments`: the quaternions, the time stamps
+    and every document in one pyarrow join) and its arm's line strips, one call for all its
+    trials' samples (the ingest makes them a trial at a time). The inputs, its movement
+    files parsed as the ingest parses them, are not timed. These documents are 97% of the
+    MCAP messages' bytes (sub_03: transforms 61%, arm 36%); the scene and log documents, one
+    or a few a trial, are left out."""
+    import numpy as np
+    import pyarrow as pa
+
+    from pipeline import mcap_io
+    from pipeline.dataset import BODIES
+    from pipeline.display import COLORS
+    from pipeline.ingest import foxglove
+    from pipeline.ingest import participant as P
+    from pipeline.ingest.csvfast import parse_many
+    from pipeline.ingest.results import read_participants
+    from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
+
+    src = DatasetSource(open_spec(source))
+    info = read_participants(src.read(ROOT_MARKER), ROOT_MARKER)
+    seconds = 0.0
+    for participant in sorted(info):
+        _, pending, _, _ = P._discover(src, participant, info[participant])
+        if not pending:  # a participant of another part of the dataset
+            continue
+        files = [(tf, stem, f) for tf in pending for stem, f in tf.tracks.items()]
+        batch = parse_many([f for _, _, f in files], P.POSE_TEXT, P.POSE_TEXT.names)
+        pose = P._PoseArrays(batch)
+        keys = [BODIES[stem] for _, stem, _ in files]
+        parts = [x if isinstance(x, tuple) else None for x in batch.parts]
+        t0 = time.process_time()
+        docs = foxglove.MovementDocuments(pose.text, pose.time, pose.pose, parts, keys)
+        rows = {}  # joint -> the kept rows of every trial's file of that joint, in trial order
+        for joint in foxglove.ARM:
+            own = [p for p, k in zip(parts, keys, strict=True) if k == joint]
+            starts, counts = np.array(own, dtype=np.int64).reshape(-1, 2).T
+            lo = np.searchsorted(docs.kept, starts)  # the arm's trackers are never held
+            rows[joint] = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(
+                counts.sum()
+            )
+        hand = pa.array(rows["hand"])
+        mcap_io.line_strip_payloads(
+            "arm",
+            [s.take(hand) for s in docs.stamps],
+            [docs.points.take(pa.array(rows[j])) for j in foxglove.ARM],
+            foxglove.LINK_THICKNESS_M,
+            COLORS["arm"],
+        )
+        seconds += time.process_time() - t0
+    src.close()
+    return seconds
+
+
 def work_floor(source: Path, out: Path) -> dict[str, float]:
     """The work any ingest with these outputs does, each part timed on one core [s]:
     unzip every CSV; parse each participant's files of one header in one pyarrow call (the
-    bodies joined, every column float where it can be); encode the frames Parquet written
+    bodies joined, every column float where it can be); make the movement channels' JSON
+    documents in bulk (`documents_floor`); encode the frames Parquet written
     (`out/frames`, with the ingest's own write options); zstd and CRC the MCAP files' chunks
     (`out/mcap`, the same level, on the uncompressed bodies)."""
     import pyarrow.csv as pacsv
@@ -106,6 +163,7 @@ def work_floor(source: Path, out: Path) -> dict[str, float]:
     for (_, header), bodies in groups.items():
         pacsv.read_csv(io.BytesIO(header + b"\n" + b"".join(bodies)), read_options=options)
     times["parse, batched"] = time.perf_counter() - t0
+    times["mcap documents, bulk"] = documents_floor(source)
     tables = [pq.read_table(f) for f in sorted((out / "frames").glob("*.parquet"))]
     t0 = time.perf_counter()
     for table in tables:
