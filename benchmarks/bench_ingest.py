@@ -105,21 +105,20 @@ def documents_floor(source: Path) -> float:
         _, pending, _, _ = P._discover(src, participant, info[participant])
         if not pending:  # a participant of another part of the dataset
             continue
-        files = [(tf, stem, f) for tf in pending for stem, f in tf.tracks.items()]
-        batch = parse_many([f for _, _, f in files], P.POSE_TEXT, P.POSE_TEXT.names)
+        files = [(stem, f) for tf in pending for stem, f in tf.tracks.items()]
+        batch = parse_many([f for _, f in files], P.POSE_TEXT, P.POSE_TEXT.names)
         pose = P._PoseArrays(batch)
-        keys = [BODIES[stem] for _, stem, _ in files]
+        keys = [BODIES[stem] for stem, _ in files]
         parts = [x if isinstance(x, tuple) else None for x in batch.parts]
-        t0 = time.process_time()
+        t0 = time.perf_counter()
         docs = foxglove.MovementDocuments(pose.text, pose.time, pose.pose, parts, keys)
         rows = {}  # joint -> the kept rows of every trial's file of that joint, in trial order
         for joint in foxglove.ARM:
             own = [p for p, k in zip(parts, keys, strict=True) if k == joint]
             starts, counts = np.array(own, dtype=np.int64).reshape(-1, 2).T
-            lo = np.searchsorted(docs.kept, starts)  # the arm's trackers are never held
-            rows[joint] = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(
-                counts.sum()
-            )
+            first = np.searchsorted(docs.kept, starts)  # the arm's trackers are never held
+            before = np.cumsum(counts) - counts  # a trial's place in the joint's rows
+            rows[joint] = np.repeat(first - before, counts) + np.arange(counts.sum())
         hand = pa.array(rows["hand"])
         mcap_io.line_strip_payloads(
             "arm",
@@ -128,7 +127,7 @@ def documents_floor(source: Path) -> float:
             foxglove.LINK_THICKNESS_M,
             COLORS["arm"],
         )
-        seconds += time.process_time() - t0
+        seconds += time.perf_counter() - t0
     src.close()
     return seconds
 
