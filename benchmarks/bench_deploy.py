@@ -6,15 +6,13 @@
   against the ~13,000 steps/s measured for this robot in sto-notes.md.
 - The sweep on Ray: the same optimisation runs with 1 and with 2 workers (one rollout thread
   each), runs per minute and their ratio (target: close to 2 on 2 cores).
-- The robot at scale: CPU seconds per optimisation run with the landed settings (no
-  sleeping, a 0.15 m/s hand, 40 iterations of 16, patience 15) against today's (sleeping,
-  0.25 m/s, 240,000 steps, patience 8), HLP and STO on the same fresh scenes; prints the ratio
-  (target: at least 3) and both settings' strict successes.
+- The A/B of the settings that make runs cheaper, per method, and the budget's plateau are
+  `scripts/robot_pilot.py`'s (pilot scenes, never the sweep's).
 
 Needs trained models (models/, from `dvc repro` or `hlp train`).
 
     python benchmarks/bench_deploy.py [--models models] [--mode corrected] [--scenes 50]
-        [--runs 8] [--cheaper-scenes 4] [--only-cheaper]
+        [--runs 8]
 """
 
 from __future__ import annotations
@@ -29,7 +27,8 @@ from pipeline import parallel
 from pipeline.core.modes import quirks
 from pipeline.deploy import cache, init, sto
 from pipeline.deploy.scenes import make_scene
-from pipeline.deploy.tasks import Task, run_task
+from pipeline.deploy.tasks import Shared, Task, run_task
+from pipeline.params import OptimiserParams
 from pipeline.train.adapter import TrainedModels
 
 NOTES_STEPS_PER_S = 13_400  # sto-notes.md: Jaco + 7 boxes, mujoco.rollout, 2 threads
@@ -71,84 +70,33 @@ def rollout_rate() -> None:
     )
 
 
-def cheaper(models, q, scenes: int) -> None:
-    """CPU seconds per run, the landed settings against today's, on fresh Gen I scenes."""
-    from pipeline.deploy import world
-
-    def one(scene, method, landed: bool):
-        world.SLEEP, init.HAND_SPEED = (False, 0.15) if landed else (True, 0.25)
-        problem, _ = init.start_problem(scene)
-        first = init.hlp(problem, models, q) if method == "hlp" else init.straight_line(problem)
-        per_rollout = int(first.steps.sum()) + problem.settle_steps
-        params = (
-            sto.StoParams(budget_steps=(1 + 40 * 16) * per_rollout, patience=15, threads=1)
-            if landed
-            else sto.StoParams(threads=1)
-        )
-        result = sto.optimise(problem, first.points, first.steps, params, np.random.default_rng(0))
-        return result.cpu_seconds, result.strict_success
-
-    totals = {True: [0.0, 0], False: [0.0, 0]}
-    for i in range(scenes):
-        scene = make_scene("generalisation_1", 202, i)
-        for method in ("hlp", "sto"):
-            for landed in (True, False):
-                cpu, ok = one(scene, method, landed)
-                totals[landed][0] += cpu
-                totals[landed][1] += ok
-    world.SLEEP, init.HAND_SPEED = True, 0.25
-    (old, old_ok), (new, new_ok) = totals[True], totals[False]
-    runs = 2 * scenes
-    print(
-        f"robot at scale: {runs} runs (HLP and STO on {scenes} fresh Gen I scenes), CPU per "
-        f"run landed {old / runs:.1f} s ({old_ok} strict), today {new / runs:.1f} s "
-        f"({new_ok} strict); ratio {old / new:.2f} (target: at least 3)"
-    )
-
-
 def sweep_rate(runs: int) -> None:
-    """The same STO runs (at most 6 iterations each) with 1 and 2 tasks at once on one local
-    Ray cluster of 2 CPUs, started and warmed up before the clock starts."""
+    """The same STO runs (6 iterations of 16 rollouts each) with 1 and 2 tasks at once on one
+    local Ray cluster of 2 CPUs, started and warmed up before the clock starts."""
     import ray
 
-    settings = {
-        "mode": "corrected",
-        "samples": 16,
-        "budget_steps": 90_000,  # about 6 iterations of 16 rollouts
-        "noise": 0.3,
-        "patience": 100,
-        "wall_cap": 600.0,
-        "update": "greedy",
-    }
+    shared = Shared(OptimiserParams(samples=16, iterations=6, patience=100), "corrected", None)
     tasks = [
-        Task(make_scene("generalisation_1", 101, i).to_dict(), "sto", (101, i), f"bench{i}")
+        Task(make_scene("generalisation_1", 101, i).to_dict(), i, "sto", 0, (101, i), f"b{i}")
         for i in range(runs)
     ]
     rate = {}
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
-    warm = [Task(t.scene, "line", t.seed, t.key) for t in tasks[:2]]
+    warm = [Task(t.scene, t.index, "line", 0, t.seed, t.key) for t in tasks[:2]]
     list(
         parallel.run_tasks(
-            run_task,
-            [(t,) for t in warm],
-            workers=2,
-            backend="ray",
-            quiet=True,
-            shared={"settings": settings},
+            run_task, [(t,) for t in warm], workers=2, backend="ray", quiet=True,
+            shared={"shared": shared},
         )
-    )
+    )  # fmt: skip
     for workers in (1, 2):
         t0 = time.perf_counter()
         done = list(
             parallel.run_tasks(
-                run_task,
-                [(t,) for t in tasks],
-                workers=workers,
-                backend="ray",
-                desc=f"{workers} worker(s)",
-                shared={"settings": settings, "threads": 1},
+                run_task, [(t,) for t in tasks], workers=workers, backend="ray",
+                desc=f"{workers} worker(s)", shared={"shared": shared},
             )
-        )
+        )  # fmt: skip
         seconds = time.perf_counter() - t0
         rate[workers] = 60 * len(done) / seconds
         print(
@@ -165,15 +113,11 @@ def main() -> None:
     ap.add_argument("--mode", default="corrected")
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--runs", type=int, default=8)
-    ap.add_argument("--cheaper-scenes", type=int, default=4, help="scenes of `cheaper`")
-    ap.add_argument("--only-cheaper", action="store_true", help="only the landed-vs-today runs")
     args = ap.parse_args()
     models = TrainedModels(Path(args.models) / args.mode / "fold_0")
-    if not args.only_cheaper:
-        init_times(models, quirks(args.mode), args.scenes)
-        rollout_rate()
-        sweep_rate(args.runs)
-    cheaper(models, quirks(args.mode), args.cheaper_scenes)
+    init_times(models, quirks(args.mode), args.scenes)
+    rollout_rate()
+    sweep_rate(args.runs)
     print(f"code fingerprint (hlp) {cache.code_fingerprint('hlp')[:12]}")
 
 

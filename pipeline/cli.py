@@ -17,7 +17,7 @@ import signal
 import sys
 import time
 
-from pipeline.errors import HlpError
+from pipeline.errors import HlpError, ParamsError
 from pipeline.params import (
     CurveParams,
     DataParams,
@@ -190,17 +190,22 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _deploy(args: argparse.Namespace) -> int:
-    from pipeline.deploy.run import run
+    from pipeline.deploy import run as deploy
 
+    if args.report_only:
+        if not args.records:
+            raise ParamsError("--report-only needs --records FILE (a deploy run's runs.parquet)")
+        report = deploy.report_only(args.records, args.reports)
+        print(f"deploy: reports of {args.records} written to {args.reports}", file=sys.stderr)
+        return 0
     overrides = _workers(args)
-    if args.scenes is not None:
-        overrides["scenes"] = args.scenes
+    for name in ("scenes", "seeds", "ray_address"):
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
     if args.conditions:
         overrides["conditions"] = tuple(args.conditions)
-    if args.ray_address:
-        overrides["ray_address"] = args.ray_address
     params = read(DeployParams, args.params, overrides)
-    report = run(
+    report = deploy.run(
         args.models,
         args.out,
         args.reports,
@@ -208,13 +213,14 @@ def _deploy(args: argparse.Namespace) -> int:
         rrd=args.rrd,
         quiet=args.quiet,
         cache_dir=args.cache,
+        records=args.records,
     )
     for condition, methods in report["table"].items():
         print(
             f"deploy [{condition}]: "
             + ", ".join(
-                f"{m} strict {r['strict_success_rate']:.0%} (success {r['success_rate']:.0%})"
-                + (f" total {r['total_s']:.2f} s" if r["total_s"] is not None else "")
+                f"{m} clean {r['clean_success_rate']:.0%} (strict {r['strict_success_rate']:.0%},"
+                f" success {r['success_rate']:.0%})"
                 for m, r in methods.items()
             ),
             file=sys.stderr,
@@ -412,11 +418,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("deploy", help="HLP vs STO on seeded MuJoCo robot scenes, Tables II-III")
     p.add_argument("--models", default="models", help="train output folder")
-    p.add_argument("--out", default="data/deployed", help="per-scene results folder")
+    p.add_argument("--out", default="data/deployed", help="the runs' records folder")
     p.add_argument("--reports", default="reports", help="where robot.json/.md go")
     p.add_argument("--rrd", default=None, help="write logs/deploy.rrd (deploy.rerun_scenes)")
     p.add_argument("--params", default="params.yaml", help="params file (section 'deploy')")
     p.add_argument("--scenes", type=int, default=None, help="override deploy.scenes")
+    p.add_argument("--seeds", type=int, default=None, help="override deploy.seeds")
     p.add_argument("--conditions", nargs="+", default=None, help="override deploy.conditions")
     p.add_argument("--workers", type=int, default=None, help="override deploy.workers (0: no Ray)")
     p.add_argument(
@@ -425,6 +432,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--cache", default="data/deploy_cache", help="finished runs, reused by later sweeps"
     )
+    p.add_argument(
+        "--records", default=None,
+        help="also write the runs' records here (with --report-only: read them from here)",
+    )  # fmt: skip
+    p.add_argument(
+        "--report-only", action="store_true",
+        help="rewrite the reports from --records alone, simulating nothing",
+    )  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_deploy)
 

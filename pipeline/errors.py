@@ -24,3 +24,8 @@ class SchemaError(HlpError):
 
 class OutputError(HlpError):
     """An output folder cannot be used: it holds other data, an input, or is not writable."""
+
+
+class InputError(HlpError):
+    """An input file or folder cannot be used: missing, of the wrong kind, or not what it
+    claims to be."""

@@ -31,7 +31,8 @@ from pipeline.errors import ParamsError
 _TRIAL_REF = re.compile(r"^sub_\d{2}/T\d{3}$")
 MODES = ("reference", "corrected", "general")
 CONDITIONS = ("generalisation_1", "generalisation_2_5", "generalisation_2_7", "generalisation_2_9")
-METHODS = ("hlp", "sto", "line")
+METHODS = ("hlp", "sto", "corridor", "line")
+OPTIMISED = ("hlp", "sto", "corridor")  # the methods that run the optimiser
 
 Count = Annotated[StrictInt, Field(ge=1)]
 NonNegative = Annotated[StrictInt, Field(ge=0)]
@@ -57,13 +58,25 @@ class _Section(BaseModel):
             raise ParamsError(_message(cls, exc, source)) from None
 
 
+def _model_at(cls: type[BaseModel], loc: tuple) -> type[BaseModel]:
+    """The (nested) model that a validation error's location `loc` points into."""
+    for name in loc:
+        field = cls.model_fields.get(str(name))
+        if field is None or not (
+            isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel)
+        ):
+            return cls
+        cls = field.annotation
+    return cls
+
+
 def _message(cls: type[_Section], exc: ValidationError, source: str) -> str:
     section = cls.section
     problems = []
     for err in exc.errors():
         key = ".".join(str(p) for p in err["loc"])
         if err["type"] == "extra_forbidden":
-            valid = sorted(cls.model_fields)
+            valid = sorted(_model_at(cls, err["loc"][:-1]).model_fields)
             problems.append(f"unknown key '{key}'; valid keys: {valid}")
         else:
             problems.append(f"{key}: {err['msg'].lower()}, got {err.get('input')!r}")
@@ -214,6 +227,32 @@ class CurveParams(_Section):
     workers: Workers = 2
 
 
+class OptimiserParams(BaseModel):
+    """The trajectory optimiser's settings (`deploy.optimiser`), one typed object from
+    params.yaml to `deploy.sto.optimise` and the results cache's key.
+
+    Attributes:
+        samples: noisy rollouts an iteration (the lineage: 30).
+        iterations: the iteration cap (the lineage: 40).
+        patience: iterations without an improvement of the kept cost by more than
+            `sto.IMPROVEMENT` before the search stops (the lineage: 15).
+        budget_steps: simulation steps over a run's rollouts, the same for every method.
+        noise: Gaussian noise, a fraction of each actuator's half range for a 0.5 s point.
+        update: 'greedy' (the cheapest rollout is kept) or 'softmax' (the cost-weighted mean
+            of the samples is rolled out too, and kept if it is the cheapest).
+        wall_cap: a far safety cap [s] on one run's wall clock, never the budget.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    samples: Count = 30
+    iterations: Count = 40
+    patience: Count = 15
+    budget_steps: Count = 1_200_000
+    noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
+    update: Literal["greedy", "softmax"] = "greedy"
+    wall_cap: Annotated[StrictFloat, Field(gt=0)] = 1800.0
+
+
 class DeployParams(_Section):
     """Section `deploy` of params.yaml.
 
@@ -221,13 +260,13 @@ class DeployParams(_Section):
         conditions: robot experiments to run (CONDITIONS).
         scenes: scenes per condition (the first ones of the seeded sequence, so a smaller
             run is a prefix of a larger one).
+        seeds: optimiser seeds per scene and method (seed index 0, 1, ...).
         seed: seeds the scene generators and the optimiser's noise.
         mode, fold: whose trained models plan HLP's initialisation.
-        methods: of 'hlp', 'sto', 'line'.
-        samples (rollouts per iteration), budget_steps (simulation steps over a run's
-            rollouts, the same for every method), patience (iterations without
-            improvement), wall_cap [s] (a far safety cap, never the budget), noise, update
-            ('greedy' | 'softmax'): the optimiser (sto.StoParams).
+        methods: of METHODS ('hlp', 'sto', 'corridor': optimised; 'line': not).
+        optimiser: the optimiser's settings (OptimiserParams).
+        speed_fraction: every method's initial sequence moves each joint at most at this
+            share of its velocity limit (the optimiser's velocity headroom is its inverse).
         workers: runs at once (Ray; 0: in this process); threads: rollout threads per run;
         ray_address: an existing Ray cluster (null: a local one).
         rerun_scenes: scenes per condition drawn in logs/deploy.rrd, every method.
@@ -239,17 +278,14 @@ class DeployParams(_Section):
     conditions: Annotated[
         tuple[Literal[CONDITIONS], ...], Field(min_length=1)  # type: ignore[valid-type]
     ] = CONDITIONS
-    scenes: Count = 6
+    scenes: Annotated[StrictInt, Field(ge=1, le=100_000)] = 3
+    seeds: Annotated[StrictInt, Field(ge=1, le=1000)] = 1
     seed: NonNegative = 7
     mode: PaperMode = "corrected"
     fold: NonNegative = 0
     methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)] = METHODS  # type: ignore[valid-type]
-    samples: Count = 16
-    budget_steps: Count = 240_000
-    patience: Count = 8
-    wall_cap: Annotated[StrictFloat, Field(gt=0)] = 1800.0
-    noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
-    update: Literal["greedy", "softmax"] = "greedy"
+    optimiser: OptimiserParams = OptimiserParams()
+    speed_fraction: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.8
     workers: Annotated[StrictInt, Field(ge=0, le=4096)] = 2
     threads: Annotated[StrictInt, Field(ge=1, le=64)] = 1
     ray_address: StrictStr | None = None

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from pipeline.deploy import cost, init, power, sto
-from pipeline.deploy.outcome import assess
+from pipeline.deploy.outcome import FORCE_LIMIT, assess
 from pipeline.deploy.scenes import make_scene
-from pipeline.params import DeployParams
+from pipeline.deploy.tasks import Shared, Task, run_task
+from pipeline.params import DeployParams, OptimiserParams
 
 SEED = DeployParams().seed  # the scenes the reports use
 
@@ -44,16 +45,25 @@ def test_the_line_alone_rarely_reaches_strict_success(gen1):
     assert np.mean(strict) <= power.FLOOR_MAX
 
 
+def _check(scene, index: int, method: str, check: str) -> dict | None:
+    """One power check's run, as the sweep runs it (no optimisation, no models)."""
+    task = Task(scene.to_dict(), index, method, 0, (0,), "key", check)
+    return run_task(task, Shared(OptimiserParams(), "corrected", None))["row"]
+
+
 def test_immovable_obstacles_on_the_line_stop_it(gen1):
-    result = power.immovable_line(gen1[:10])
-    assert result["scenes"] >= 5  # most scenes have something on the line
-    assert result["successes"] == 0
+    rows = [_check(s, k, "line", "immovable_line") for k, s in enumerate(gen1[:10])]
+    blocked = [r for r, s in zip(rows, gen1, strict=False) if power.on_line(s).any()]
+    assert len(blocked) >= 5  # most scenes have something on the line
+    assert not any(r["success"] for r in blocked)
+    assert all(r["iterations"] == 0 and r["check"] == "immovable_line" for r in rows)
 
 
 def test_a_free_corridor_succeeds_in_most_scenes_that_have_one(gen1):
-    result = power.corridor_runs(gen1)
-    assert result["scenes"] >= 10
-    assert result["strict_rate"] > power.CORRIDOR_MIN
+    rows = [_check(s, k, "corridor", "free_corridor") for k, s in enumerate(gen1)]
+    ran = [r for r in rows if r is not None]
+    assert len(ran) == sum(s.corridor for s in gen1) >= 10  # none where there is no corridor
+    assert np.mean([r["strict_success"] for r in ran]) > power.CORRIDOR_MIN
 
 
 def test_the_cost_is_priced_along_the_trajectory():
@@ -67,9 +77,10 @@ def test_the_cost_is_priced_along_the_trajectory():
     spike[0, middle, problem.force_adr[0]] = [w.force_limit + 10.0, 0.0, 0.0]  # one step
     priced = cost.along(problem, ev.states, spike, w)[0]
     assert priced - base == pytest.approx(w.w_force * (w.force_limit + 10.0))
-    table = np.zeros_like(ev.sensors)
-    table[0, : round(0.25 / 0.005), problem.table_adr] = 1  # 0.25 s on the table: 3 ticks
-    assert cost.along(problem, ev.states, table, w)[0] - base == pytest.approx(3 * w.w_table)
+    for adr in problem.fixed_adr:  # the table, then the floor
+        fixed = np.zeros_like(ev.sensors)
+        fixed[0, : round(0.25 / 0.005), adr] = 1  # 0.25 s on a fixed part: 3 ticks
+        assert cost.along(problem, ev.states, fixed, w)[0] - base == pytest.approx(3 * w.w_fixed)
 
 
 def test_an_object_over_the_edge_is_priced():
@@ -81,30 +92,54 @@ def test_an_object_over_the_edge_is_priced():
     assert cost.final(problem, q, over, w) - cost.final(problem, q, outcome, w) == w.w_edge
 
 
-def test_sto_never_worsens_and_improves_on_a_scene():
+SMALL = OptimiserParams(samples=8, iterations=6, patience=15, budget_steps=40_000)
+
+
+def test_sto_keeps_the_cheapest_sequence_and_judges_it():
     problem, _ = init.start_problem(make_scene("generalisation_1", SEED, 1))
     initial = init.straight_line(problem)
-    params = sto.StoParams(budget_steps=40_000, samples=8, threads=2)
-    result = sto.optimise(problem, initial.points, initial.steps, params, np.random.default_rng(0))
-    history = np.array(result.cost_history)
+    result = sto.optimise(
+        problem, initial.points, initial.steps, SMALL, np.random.default_rng(0), threads=2
+    )
+    history = np.array(result.history_cost)
     assert np.all(np.diff(history) <= 0) and np.isfinite(history).all()
-    assert result.strict_success or history[-1] < history[0]
-    # The returned sequence's verdict is what a fresh rollout of it says.
+    assert result.outcome.clean_success or history[-1] < history[0]
+    assert result.stop in sto.STOPS and (result.stop == "clean") == result.outcome.clean_success
+    assert result.history_flags[-1] == result.outcome.flags
+    steps = np.diff(result.history_steps)
+    per_rollout = int(initial.steps.sum()) + problem.settle_steps
+    assert np.all(steps == SMALL.samples * per_rollout)  # every iteration's rollouts counted
+    assert result.steps <= SMALL.budget_steps and result.iterations <= SMALL.iterations
+    # The kept sequence's verdict is what a fresh rollout of it says (never a noisy sample's).
     replay = sto.execute(problem, result.points, initial.steps)
-    assert replay.outcome.strict_success == result.strict_success
-    assert result.steps <= params.budget_steps and not result.capped  # counted in simulation
+    assert replay.outcome == result.outcome
+
+
+def test_the_search_stops_by_its_rules():
+    problem, _ = init.start_problem(power.detection_scene())
+    clean = assess(problem, power.grasp_state(problem))
+    assert clean.clean_success
+    assert sto.stop_reason(SMALL, clean, 0, 0, 0) == "clean"
+    dirty = dataclasses.replace(clean, fixed_contact=True)
+    assert dirty.strict_success and not dirty.clean_success
+    assert sto.stop_reason(SMALL, dirty, 6, 0, 0) == "iterations"
+    assert sto.stop_reason(SMALL, dirty, 5, 40_001, 0) == "budget"
+    assert sto.stop_reason(SMALL, dirty, 5, 40_000, 15) == "patience"
+    assert sto.stop_reason(SMALL, dirty, 5, 40_000, 14) == ""
+    pushed = dataclasses.replace(clean, max_force_n=FORCE_LIMIT)
+    assert pushed.strict_success and not pushed.clean_success
+    assert dataclasses.replace(clean, max_force_n=FORCE_LIMIT - 1).clean_success
 
 
 def test_an_optimisation_on_one_thread_is_the_same_run_again():
     """The sweep's setting (deploy.threads 1): the same seed gives the same control sequence,
     whatever ran before it in the process (with 2 rollout threads the first run of a process
-    differed from later ones in the 4th digit of a cost: docs/decisions.md)."""
+    differed from later ones in the 4th digit of a cost: docs/robot.md)."""
     problem, _ = init.start_problem(make_scene("generalisation_1", SEED, 1))
     initial = init.straight_line(problem)
-    params = sto.StoParams(budget_steps=40_000, samples=8, threads=1)
     runs = [
-        sto.optimise(problem, initial.points, initial.steps, params, np.random.default_rng(0))
+        sto.optimise(problem, initial.points, initial.steps, SMALL, np.random.default_rng(0))
         for _ in range(2)
     ]
-    assert runs[0].cost_history == runs[1].cost_history and runs[0].steps == runs[1].steps
+    assert runs[0].history_cost == runs[1].history_cost and runs[0].steps == runs[1].steps
     assert np.array_equal(runs[0].points, runs[1].points)

@@ -16,8 +16,9 @@ from pipeline.deploy import cache, report, run
 
 def _deploy(tmp_path, models, *extra, scenes=1, workers=0):
     (tmp_path / "params.yaml").write_text(
-        "deploy:\n  budget_steps: 10000\n  samples: 4\n  mode: reference\n  rerun_scenes: 1\n"
-        f"  power_scenes: 3\n  scenes: {scenes}\n  workers: {workers}\n"
+        "deploy:\n  mode: reference\n  rerun_scenes: 1\n  power_scenes: 3\n  seeds: 2\n"
+        f"  scenes: {scenes}\n  workers: {workers}\n"
+        "  optimiser:\n    samples: 4\n    iterations: 3\n    budget_steps: 20000\n"
     )
     return main(
         [
@@ -41,37 +42,46 @@ def _deploy(tmp_path, models, *extra, scenes=1, workers=0):
     )
 
 
-def test_deploy_writes_results_reports_and_recording(sample_models, tmp_path):
-    assert _deploy(tmp_path, sample_models, "--rrd", str(tmp_path / "deploy.rrd")) == 0
-    table = pq.read_table(tmp_path / "deployed" / "results.parquet")
-    schemas.validate(table, schemas.DEPLOY_RESULTS, "results")
+def test_deploy_writes_records_reports_and_recording(sample_models, tmp_path):
+    records = tmp_path / "runs.parquet"
+    assert _deploy(tmp_path, sample_models, "--rrd", str(tmp_path / "deploy.rrd"),
+                   "--records", str(records)) == 0  # fmt: skip
+    table = pq.read_table(tmp_path / "deployed" / "runs.parquet")
+    schemas.validate(table, schemas.DEPLOY_RUNS, "runs")
+    assert pq.read_table(records).equals(table)
     df = table.to_pandas()
-    assert len(df) == 6 and set(df["method"]) == {"hlp", "sto", "line"}
-    assert np.allclose(df["total_s"], df["init_s"] + df["opt_s"])
-    assert (df[df["method"] == "line"]["iterations"] == 0).all()
-    assert (df["steps"] <= 10_000).all() and not df["capped"].any()  # the budget holds
-    solved = df["strict_success"]
-    assert (df["steps_to_strict"].notna() == solved).all()
-    assert (df[df["method"] != "line"]["opt_cpu_s"] > 0).all()
+    sweep, checks = df[df["check"].isna()], df[df["check"].notna()]
+    # 2 conditions x 1 scene: 3 optimised methods x 2 seeds, and the line once.
+    assert len(sweep) == 2 * (3 * 2 + 1)
+    assert set(sweep["method"]) == {"hlp", "sto", "corridor", "line"}
+    assert (sweep[sweep["method"] == "line"]["seed"] == 0).all()
+    assert set(checks["check"]) <= {"immovable_line", "free_corridor"} and len(checks) >= 3
+    assert (df["iterations"] <= 3).all() and (df["stop"] != "wall_cap").all()
+    assert (df["steps"] <= 20_000).all()  # the budget holds
+    assert (~df["clean_success"] | df["strict_success"]).all()  # clean implies strict
     assert (~df["strict_success"] | df["success"]).all()  # strict implies the paper's
+    assert (df["steps_to_clean"].notna() >= df["clean_success"]).all()
+    for row in df.itertuples():
+        assert row.steps == row.history_steps[-1] and len(row.history_flags) == row.iterations + 1
+        assert bool(row.history_flags[-1] & 4) == row.clean_success  # the kept verdict
+    optimised = sweep[sweep["method"] != "line"]
+    assert (optimised["opt_cpu_s"] > 0).all()
     robot = json.loads((tmp_path / "reports" / "robot.json").read_text())
     for condition in ("generalisation_1", "generalisation_2_9"):
-        for method in ("hlp", "sto", "line"):
+        for method in ("hlp", "sto", "corridor", "line"):
             r = robot["table"][condition][method]
-            rows = df[(df.condition == condition) & (df.method == method)]
-            assert r["scenes"] == 1
-            assert r["strict_successes"] == int(rows["strict_success"].sum())
-            assert r["success_rate"] == float(rows["success"].mean())
-            lo, hi = r["strict_success_ci"]
-            assert 0 <= lo <= r["strict_success_rate"] <= hi <= 1
+            rows = sweep[(sweep.condition == condition) & (sweep.method == method)]
+            assert r["scenes"] == 1 and r["runs"] == len(rows)
+            assert r["clean_success_runs"] == int(rows["clean_success"].sum())
+            assert r["success_rate"] == pytest.approx(float(rows["success"].mean()))
     assert set(robot["power"]) == {"line_floor", "immovable_line", "free_corridor", "detection"}
     assert robot["run"] == "smoke" and {"mujoco", "dm-control", "numpy"} <= set(robot["versions"])
-    assert robot["comparison"]["generalisation_1"]["verdict"]["strict_success"] is None
-    curves = (tmp_path / "reports" / "robot_anytime.csv").read_text().splitlines()
-    assert curves[0] == "condition,method,budget_ksteps,share" and len(curves) == 1 + 6 * 121
+    assert set(robot["comparison"]["generalisation_1"]) == {"sto", "corridor"}
     assert robot["power"]["detection"]["holds"]
+    curves = (tmp_path / "reports" / "robot_anytime.csv").read_text().splitlines()
+    assert curves[0] == "condition,method,budget_ksteps,share" and len(curves) == 1 + 8 * 121
     md = (tmp_path / "reports" / "robot.md").read_text()
-    assert "strict success" in md and "McNemar" in md and "| generalisation_1 | HLP |" in md
+    assert "clean success" in md and "Holm" in md and "| Gen I | HLP |" in md
     assert "A smoke run that decides nothing" in md
     assert (tmp_path / "reports" / "robot_success.png").stat().st_size > 10_000
     entities = rerun_io.summarize(tmp_path / "deploy.rrd")
@@ -81,34 +91,46 @@ def test_deploy_writes_results_reports_and_recording(sample_models, tmp_path):
         e.endswith("gen1_000_hlp/robot/jaco_arm_jaco_hand_b_finger_tip_2/geom_0") for e in entities
     )
     assert any(e.endswith("gen2_9_000_line/objects/target") for e in entities)
-    assert any(e.endswith("gen1_000_sto/events") for e in entities)  # contacts and verdict
+    assert any(e.endswith("gen1_000_corridor/events") for e in entities)  # contacts and verdict
     assert len(json.loads((tmp_path / "deployed" / "scenes.json").read_text())) == 2
+    # The reports again from the records alone: the same bytes.
+    again = tmp_path / "again"
+    assert (
+        main(["deploy", "--report-only", "--records", str(records), "--reports", str(again)]) == 0
+    )
+    for name in ("robot.json", "robot.md", "robot_metrics.json", "robot_anytime.csv"):
+        assert (again / name).read_bytes() == (tmp_path / "reports" / name).read_bytes(), name
 
 
 def test_a_larger_sweep_reuses_the_finished_runs(sample_models, tmp_path, capsys):
     assert _deploy(tmp_path, sample_models) == 0
-    first = pq.read_table(tmp_path / "deployed" / "results.parquet").to_pandas()
+    first = pq.read_table(tmp_path / "deployed" / "runs.parquet").to_pandas()
     records = sorted((tmp_path / "cache").glob("*.json"))
-    assert len(records) == 6
-    # A killed run leaves a partial record and a temporary file: both are handled.
+    assert len(records) >= len(first)  # a corridor check with no corridor is a record too
+    # A killed run leaves a partial record and a temporary file; a record copied into
+    # another run's place is caught by its own key: each is run again.
     records[0].write_text("{not json")
+    records[2].write_bytes(records[1].read_bytes())
     (tmp_path / "cache" / ".stale.123.tmp").write_text("x")
     capsys.readouterr()
     assert _deploy(tmp_path, sample_models, scenes=2) == 0
     err = capsys.readouterr().err
-    assert "7 runs, 5 from the cache" in err, err  # the corrupt record is run again
-    second = pq.read_table(tmp_path / "deployed" / "results.parquet").to_pandas()
-    assert len(second) == 12 and not (tmp_path / "cache" / ".stale.123.tmp").exists()
-    keep = ["scene", "method", "strict_success", "iterations", "cost_final"]
-    merged = first[keep].merge(second[keep], on=["scene", "method"], suffixes=("", "_again"))
-    assert len(merged) == 6
-    assert (merged["strict_success"] == merged["strict_success_again"]).all()
-    assert np.allclose(merged["cost_final"], merged["cost_final_again"])  # deterministic
+    assert f"{len(records) - 2} from the cache" in err, err  # the damaged two run again
+    assert "is the record of key" in err
+    second = pq.read_table(tmp_path / "deployed" / "runs.parquet").to_pandas()
+    assert not (tmp_path / "cache" / ".stale.123.tmp").exists()
+    keep = ["condition", "scene", "method", "seed", "check", "clean_success", "cost_final"]
+    merged = first[keep].merge(
+        second[keep], on=["condition", "scene", "method", "seed", "check"], suffixes=("", "_2")
+    )
+    assert len(merged) == len(first)
+    assert (merged["clean_success"] == merged["clean_success_2"]).all()
+    assert np.allclose(merged["cost_final"], merged["cost_final_2"])  # deterministic
 
 
 def test_the_cache_key_changes_with_what_a_result_depends_on():
     scene = {"name": "s", "obstacles": []}
-    seed = [7, 1, 0, 1]
+    seed = [7, 1, 0, 1, 0]
 
     def key(scene=scene, method="sto", settings=None, models=None, code="code", seed=seed):
         return cache.key(scene, method, settings or {"samples": 16}, models, code, seed)
@@ -120,14 +142,15 @@ def test_the_cache_key_changes_with_what_a_result_depends_on():
     assert k != key(models="models")
     assert k != key(code="code2")
     assert k != key(scene={**scene, "name": "t"})
-    assert k != key(seed=[7, 1, 1, 1])
+    assert k != key(seed=[7, 1, 1, 1, 0])
 
 
 def test_a_runs_seed_does_not_depend_on_the_sweeps_size():
     """Scene 1 of Generalisation II-5 draws the same noise in a 6-scene and a 100-scene
-    sweep (it was once its position in the whole sweep's list)."""
-    seed = run.task_seed(7, "generalisation_2_5", 1, "sto")
-    assert seed == (7, 1, 1, 1) and run.task_seed(7, "generalisation_2_5", 1, "hlp") != seed
+    sweep (it was once its position in the whole sweep's list), and each seed index its own."""
+    seed = run.task_seed(7, "generalisation_2_5", 1, "sto", 0)
+    assert seed == (7, 1, 1, 1, 0) and run.task_seed(7, "generalisation_2_5", 1, "hlp", 0) != seed
+    assert run.task_seed(7, "generalisation_2_5", 1, "sto", 1) != seed
 
 
 def test_run_tasks_on_local_ray_yields_every_result():

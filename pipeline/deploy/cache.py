@@ -1,4 +1,4 @@
-"""The deploy sweep's results cache: one JSON file per finished (scene, method) run.
+"""The deploy sweep's results cache: one JSON file per finished run, named by its key.
 
 A run's key hashes everything its result depends on: the scene (as data), the method, the
 optimiser's and the world's parameters, the trained models (for HLP), the installed
@@ -20,16 +20,18 @@ import mujoco
 
 import pipeline
 from pipeline import schemas
+from pipeline.errors import InputError
 
 # Source that a run's result depends on (relative to the package): the simulation for every
 # method, and the planner and the models' adapter for HLP.
 CODE = {
     "sto": ("deploy",),
+    "corridor": ("deploy",),
     "line": ("deploy",),
     "hlp": ("deploy", "core", "train/adapter.py", "train/learners.py", "train/store.py"),
 }
 # Modules of deploy/ that only report: editing them does not invalidate results.
-REPORTING = {"run.py", "report.py", "stats.py", "view.py", "cache.py", "power.py"}
+REPORTING = {"run.py", "report.py", "markdown.py", "plots.py", "stats.py", "view.py", "cache.py"}
 
 
 def _digest(*parts: bytes) -> str:
@@ -61,9 +63,7 @@ def folder_fingerprint(folder: str | Path) -> str:
     return _digest(*(f"{f.relative_to(folder)}".encode() + f.read_bytes() for f in files))
 
 
-def key(
-    scene: dict, method: str, settings: dict, models: str | None, code: str, seed: list[int]
-) -> str:
+def key(scene: dict, method: str, settings: dict, models: str | None, code: str, seed) -> str:
     """The cache key of one run (hex): everything its result depends on, the optimiser's
     seed included."""
     blob = json.dumps(
@@ -81,41 +81,51 @@ def key(
     return _digest(blob.encode())[:32]
 
 
-RECORD = {"row": dict, "points": list, "steps": list, "waypoints": list, "labels": list,
-          "cost_history": list}  # fmt: skip
+RECORD = {"key": str, "points": list, "steps": list, "waypoints": list, "labels": list}
 
 
-def _shape_problem(record) -> str | None:
-    """What is wrong with a cache record's shape, or None."""
+def _shape_problem(record, k: str) -> str | None:
+    """What is wrong with a cache record, or None: its shape, and its own key against the
+    key it was looked up by (a record copied or renamed into another run's place)."""
     if not isinstance(record, dict):
         return f"a {type(record).__name__}, not an object"
+    if record.get("row") is None and set(record) == {"key", "row"}:  # a check with nothing to run
+        return None if record["key"] == k else f"it is the record of key {record['key']!r}"
     for name, kind in RECORD.items():
         if not isinstance(record.get(name), kind):
             return f"'{name}' missing or not a {kind.__name__}"
-    missing = [f for f in schemas.DEPLOY_RESULTS.names if f not in record["row"]]
+    if record["key"] != k:
+        return f"it is the record of key {record['key']!r}"
+    row = record.get("row")
+    if not isinstance(row, dict):
+        return "'row' missing or not an object"
+    missing = [f for f in schemas.DEPLOY_RUNS.names if f not in row]
     return f"its row lacks {missing}" if missing else None
 
 
 class ResultCache:
-    """A folder of `<scene>_<method>_<key>.json` records."""
+    """A folder of `<key>.json` records, each holding its own key."""
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
+        if self.folder.exists() and not self.folder.is_dir():
+            raise InputError(f"--cache {self.folder}: not a folder")
 
-    def _path(self, scene: str, method: str, k: str) -> Path:
-        return self.folder / f"{scene}_{method}_{k}.json"
+    def _path(self, k: str) -> Path:
+        return self.folder / f"{k}.json"
 
-    def get(self, scene: str, method: str, k: str) -> dict | None:
-        """The record, or None when it is absent; a damaged record (not JSON, or not the
-        shape `run_task` writes) is removed, with a warning naming it, to be run again."""
-        path = self._path(scene, method, k)
+    def get(self, k: str) -> dict | None:
+        """The record of key `k`, or None when it is absent; a damaged record (not JSON, not
+        the shape `run_task` writes, or another key's) is removed, with a warning naming it,
+        to be run again."""
+        path = self._path(k)
         try:
             record = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             return None
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             return self._damaged(path, f"not readable JSON: {exc}")
-        problem = _shape_problem(record)
+        problem = _shape_problem(record, k)
         return record if problem is None else self._damaged(path, problem)
 
     @staticmethod
@@ -125,12 +135,12 @@ class ResultCache:
         path.unlink(missing_ok=True)
         return None
 
-    def put(self, scene: str, method: str, k: str, record: dict) -> None:
-        """Write atomically (a temporary file, then rename)."""
+    def put(self, k: str, record: dict) -> None:
+        """Write atomically (a temporary file, then rename), the key inside the record."""
         self.folder.mkdir(parents=True, exist_ok=True)
-        path = self._path(scene, method, k)
+        path = self._path(k)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(record, allow_nan=False))
+        tmp.write_text(json.dumps({"key": k, **record}, allow_nan=False))
         os.replace(tmp, path)
 
     def sweep_temporaries(self) -> int:

@@ -1,12 +1,15 @@
 """The optimiser's cost of a rollout, priced along the whole trajectory as the lineage does.
 
 The same cost for every method. After the Leeds STO (`rpapallas/hitl_trajopt`,
-StraightLineOptimizer: sto-notes.md): the trajectory is cut into ticks of `tick` seconds
-and each tick pays for
+StraightLineOptimizer, docs/robot.md): the lineage prices the state at the end of every
+control (a few a second); here the trajectory is cut into ticks of `tick` seconds, each
+tick a state priced with the worst value of its simulation steps, so nothing between two
+states goes unpriced. Each tick pays for
 
 - a contact force of the robot on an object at or above `force_limit`: `w_force` x F
   (the lineage: 50 x F above 60 N);
-- the robot touching the table (a static collision: the lineage 300-1000): `w_table`;
+- the robot touching a fixed part, the table or the floor (a static collision: the lineage
+  300-1000): `w_fixed`;
 - each object off the table plane (the lineage's edge cost, 300): `w_edge`;
 
 and the final state pays for
@@ -29,7 +32,7 @@ import dataclasses
 import numpy as np
 
 from pipeline.deploy import world
-from pipeline.deploy.outcome import Outcome, off_table
+from pipeline.deploy.outcome import FORCE_LIMIT, Outcome, contact_forces, fixed_contacts, off_table
 from pipeline.deploy.problem import Problem
 from pipeline.deploy.scenes import GRASP_HEIGHT, TARGET_HEIGHT
 
@@ -41,9 +44,9 @@ class Weights:
     """Cost weights (units in the module docstring)."""
 
     tick: float = 0.1  # s
-    force_limit: float = 60.0  # N
+    force_limit: float = FORCE_LIMIT  # N
     w_force: float = 50.0
-    w_table: float = 300.0
+    w_fixed: float = 300.0
     w_edge: float = 300.0
     w_goal: float = 2000.0
     w_near: float = 500.0
@@ -62,13 +65,12 @@ def along(problem: Problem, states: np.ndarray, sensors: np.ndarray, w: Weights)
     """The per-tick part of the cost of K rollouts (K, T, nstate) with their sensor data
     (K, T, nsensordata) -> (K,)."""
     tick_steps = max(1, round(w.tick / world.TIMESTEP))
-    force = np.linalg.norm(sensors[:, :, problem.force_adr], axis=-1)  # (K, T, n + 1)
-    force = _per_tick(force, tick_steps)
-    table = _per_tick(sensors[:, :, problem.table_adr] > 0, tick_steps)
+    force = _per_tick(contact_forces(problem, sensors), tick_steps)  # (K, ticks, n + 1)
+    fixed = _per_tick(fixed_contacts(problem, sensors), tick_steps)
     off = _per_tick(off_table(problem, problem.object_positions(problem.qpos(states))), tick_steps)
     return (
         w.w_force * np.where(force >= w.force_limit, force, 0.0).sum(axis=(1, 2))
-        + w.w_table * table.sum(axis=1)
+        + w.w_fixed * fixed.sum(axis=1)
         + w.w_edge * off.sum(axis=(1, 2))
     )
 

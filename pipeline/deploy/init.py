@@ -1,5 +1,6 @@
-"""Initial control sequences for the optimiser: the straight line, the HLP plan and a known
-free corridor.
+"""Initial control sequences for the optimiser: the straight line (STO's), the HLP plan, and
+the scene's free corridor (the geometric opponent: no learning, where there is no corridor
+the straight line).
 
 Each turns end-effector waypoints (planar position and heading, at grasp height) into robot
 configurations by IK and joins consecutive configurations by straight lines in configuration
@@ -101,9 +102,12 @@ def with_approach(scene: RobotScene, waypoints: list[Waypoint]) -> list[Waypoint
     ]
 
 
-def sequence(problem: Problem, waypoints: list[Waypoint], t0: float) -> Initial:
+def sequence(
+    problem: Problem, waypoints: list[Waypoint], t0: float, speed_fraction: float = SPEED_FRACTION
+) -> Initial:
     """IK at every waypoint (each from the previous solution), joined by straight lines in
-    configuration space."""
+    configuration space, every joint within `speed_fraction` of its velocity limit (the
+    optimiser's velocity headroom is its inverse)."""
     s = problem.scene
     target = target_xy(s)
     q, configs, converged = problem.robot_q0, [], True
@@ -128,7 +132,7 @@ def sequence(problem: Problem, waypoints: list[Waypoint], t0: float) -> Initial:
         previous = position
     deltas = np.diff(np.vstack([problem.robot_q0, configs]), axis=0)
     travel = np.linalg.norm(np.diff(np.vstack([start_position(s), points3]), axis=0), axis=1)
-    vmax = SPEED_FRACTION * np.minimum(np.abs(problem.ctrl_lo), np.abs(problem.ctrl_hi))
+    vmax = speed_fraction * np.minimum(np.abs(problem.ctrl_lo), np.abs(problem.ctrl_hi))
     durations = np.maximum.reduce(
         [
             np.full(len(deltas), MIN_SEGMENT),
@@ -147,7 +151,9 @@ def sequence(problem: Problem, waypoints: list[Waypoint], t0: float) -> Initial:
     )
 
 
-def straight_line(problem: Problem, segments: int = 6) -> Initial:
+def straight_line(
+    problem: Problem, segments: int = 6, speed_fraction: float = SPEED_FRACTION
+) -> Initial:
     """STO's initialisation (the paper's): the end-effector straight from its start to the
     target, in `segments` equal parts up to the approach point."""
     t0 = time.perf_counter()
@@ -159,13 +165,12 @@ def straight_line(problem: Problem, segments: int = 6) -> Initial:
         Waypoint(start + (end - start) * (k + 1) / segments, f"line {k + 1}")
         for k in range(segments)
     ]
-    return sequence(problem, with_approach(s, line), t0)
+    return sequence(problem, with_approach(s, line), t0, speed_fraction)
 
 
-def free_corridor(problem: Problem) -> Initial | None:
+def free_corridor(problem: Problem, speed_fraction: float = SPEED_FRACTION) -> Initial | None:
     """Through the scene's widest free corridor (corridor.corridor_path for the closed hand
-    plus its margins), heading along each move; None if the scene has no corridor. A power
-    check of the evaluator, not a method: a known free path should succeed."""
+    plus its margins), heading along each move; None if the scene has no corridor."""
     t0 = time.perf_counter()
     s = problem.scene
     path = corridor.corridor_path(
@@ -181,7 +186,15 @@ def free_corridor(problem: Problem) -> Initial | None:
     inner = path[1:-1]
     moves = np.diff(path, axis=0)
     way = [Waypoint(p, f"corridor {k + 1}", ik.heading(*moves[k])) for k, p in enumerate(inner)]
-    return sequence(problem, with_approach(s, way), t0)
+    return sequence(problem, with_approach(s, way), t0, speed_fraction)
+
+
+def corridor_or_line(problem: Problem, speed_fraction: float = SPEED_FRACTION) -> Initial:
+    """The `corridor` method's initialisation: the free corridor, or the straight line in a
+    scene that has none."""
+    return free_corridor(problem, speed_fraction) or straight_line(
+        problem, speed_fraction=speed_fraction
+    )
 
 
 # ---- HLP ------------------------------------------------------------------------------------
@@ -305,7 +318,9 @@ def plan_waypoints(result, scene: RobotScene) -> list[Waypoint]:
     return with_approach(scene, way)
 
 
-def hlp(problem: Problem, models: Models, quirks: Quirks) -> Initial:
+def hlp(
+    problem: Problem, models: Models, quirks: Quirks, speed_fraction: float = SPEED_FRACTION
+) -> Initial:
     """HLP's initialisation: the trained planner's plan (gaps narrower than the robot's hand
     closed; a typical arm of the dataset stands in for a person's), its keypoints as
     waypoints (`plan_waypoints`)."""
@@ -313,4 +328,4 @@ def hlp(problem: Problem, models: Models, quirks: Quirks) -> Initial:
     scene = to_planner(problem.scene)
     lengths, config, joints = arm.typical_start_state(scene.start)
     result = plan(scene, models, lengths, config, joints, quirks, min_gap_width=MIN_GAP)
-    return sequence(problem, plan_waypoints(result, problem.scene), t0)
+    return sequence(problem, plan_waypoints(result, problem.scene), t0, speed_fraction)

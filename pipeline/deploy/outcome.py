@@ -8,6 +8,10 @@
   no obstacle toppled and the target upright (KnockedOverObstacle), no object driven over the
   table's edge (HitBoundary: the VR table had screens; this one has none, so its boundary is
   the edge itself).
+- `clean_success` (the headline): strict success, and along the whole run the robot never
+  touched the table or the floor (the lineage's static collision) and never pushed an object
+  with `FORCE_LIMIT` or more (the lineage's force threshold, where its cost starts to price a
+  contact).
 
 Objects are tested with their geometry at its final pose (MuJoCo's `mj_geomDistance` against
 the zones of `world`), so a toppled box lying between the fingers is found.
@@ -26,6 +30,8 @@ from pipeline.deploy.problem import Problem
 TOPPLE_TILT = np.pi / 4  # rad: an object leaning more than this has fallen over
 DROP_MARGIN = 0.05  # m: an object this far below the table top has fallen off
 NEAR_HAND = 0.03  # m: an obstacle this close to the space between the fingers is "at the hand"
+FORCE_LIMIT = 60.0  # N: the lineage's high-force threshold (hitl_trajopt prices 50 x F above it)
+SUCCESS, STRICT, CLEAN = 1, 2, 4  # the verdicts as bits of one flag (histories, records)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +44,9 @@ class Outcome:
             its edge, not fallen; toppled: obstacles leaning over TOPPLE_TILT; intruders:
             obstacles inside the pre-grasp region or between the fingers; near_hand:
             obstacles within NEAR_HAND of the space between the fingers.
+        fixed_contact: the robot touched the table or the floor at some step of the run;
+        max_force_n: the largest net contact force of the robot on one object [N] over the
+            run (both 0 / False for a final state judged alone).
     """
 
     in_region: bool
@@ -50,6 +59,8 @@ class Outcome:
     intruders: int
     near_hand: int
     pinch: tuple[float, float, float]  # the pinch site [m]
+    fixed_contact: bool = False
+    max_force_n: float = 0.0
 
     @property
     def success(self) -> bool:
@@ -64,6 +75,15 @@ class Outcome:
             and not self.target_toppled
             and self.boundary == 0
         )
+
+    @property
+    def clean_success(self) -> bool:
+        return self.strict_success and not self.fixed_contact and self.max_force_n < FORCE_LIMIT
+
+    @property
+    def flags(self) -> int:
+        """The three verdicts as bits (SUCCESS | STRICT | CLEAN)."""
+        return SUCCESS * self.success + STRICT * self.strict_success + CLEAN * self.clean_success
 
 
 def upright(quats: np.ndarray) -> np.ndarray:
@@ -100,8 +120,23 @@ def _overlapping(problem: Problem, data: mujoco.MjData, zone: int, margin: float
     )
 
 
-def assess(problem: Problem, qpos: np.ndarray) -> Outcome:
-    """The Outcome of a final state `qpos` (nq,)."""
+def contact_forces(problem: Problem, sensors: np.ndarray) -> np.ndarray:
+    """(..., n + 1) the robot's net contact force [N] on each obstacle and the target, from
+    sensor data (..., nsensordata)."""
+    return np.linalg.norm(sensors[..., problem.force_adr], axis=-1)
+
+
+def fixed_contacts(problem: Problem, sensors: np.ndarray) -> np.ndarray:
+    """(...,) bool: the robot touches the table or the floor, from sensor data
+    (..., nsensordata)."""
+    return (sensors[..., problem.fixed_adr] > 0).any(axis=-1)
+
+
+def assess(
+    problem: Problem, qpos: np.ndarray, fixed_contact: bool = False, max_force_n: float = 0.0
+) -> Outcome:
+    """The Outcome of a final state `qpos` (nq,), with what the run did on its way
+    (`fixed_contact`, `max_force_n` [N])."""
     m, d = problem.model, problem.scratch
     d.qpos[:] = qpos
     mujoco.mj_kinematics(m, d)
@@ -136,4 +171,6 @@ def assess(problem: Problem, qpos: np.ndarray) -> Outcome:
         intruders=int(inside.sum()),
         near_hand=int(near.sum()),
         pinch=tuple(float(v) for v in pinch),
+        fixed_contact=bool(fixed_contact),
+        max_force_n=float(max_force_n),
     )

@@ -2,12 +2,13 @@
 reports/robot.json, and tests).
 
 - `detection_cases`: success detection on hand-set final states whose verdict is known.
-- `immovable_line`: with the obstacles on the straight line made immovable, the straight
-  line must never succeed (it can only succeed by pushing through).
-- `corridor_runs`: a sequence through a known free corridor (no optimisation) must reach
-  strict success in most scenes that have one.
+- the immovable line (`immovable`, `on_line`; the check `immovable_line` of tasks.py): with
+  the obstacles on the straight line made immovable, the straight line must never succeed
+  (it can only succeed by pushing through).
+- the free corridor (the check `free_corridor` of tasks.py): the corridor's sequence, not
+  optimised, must reach strict success in more than CORRIDOR_MIN of the scenes that have one.
 - The floor, the straight line without optimisation on Generalisation I, comes from the
-  sweep's `line` runs (`floor`).
+  sweep's `line` runs: at most FLOOR_MAX strict successes.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from pipeline.deploy import ik, init, outcome, sto, world
+from pipeline.deploy import ik, init, outcome, world
 from pipeline.deploy.problem import Problem
 from pipeline.deploy.scenes import HAND_WIDTH, Obstacle, RobotScene
 
@@ -148,39 +149,3 @@ def immovable(scene: RobotScene, which: np.ndarray) -> RobotScene:
         for o, w in zip(scene.obstacles, which, strict=True)
     )
     return dataclasses.replace(scene, obstacles=obstacles)
-
-
-def immovable_line(scenes: list[RobotScene]) -> dict:
-    """The straight line, no optimisation, with the obstacles on it immovable."""
-    runs = []
-    for s in scenes:
-        blocked = on_line(s)
-        if not blocked.any():
-            continue
-        problem, _ = init.start_problem(immovable(s, blocked))
-        initial = init.straight_line(problem)
-        verdict = sto.execute(problem, initial.points, initial.steps).outcome
-        runs.append({"scene": s.name, "success": verdict.success, "strict": verdict.strict_success})
-    return {
-        "scenes": len(runs),
-        "successes": sum(r["success"] for r in runs),
-        "strict_successes": sum(r["strict"] for r in runs),
-        "runs": runs,
-    }
-
-
-def corridor_runs(scenes: list[RobotScene]) -> dict:
-    """A sequence through each scene's free corridor, executed without optimisation."""
-    runs = []
-    for s in scenes:
-        if not s.corridor:
-            continue
-        problem, _ = init.start_problem(s)
-        initial = init.free_corridor(problem)
-        if initial is None:
-            continue
-        verdict = sto.execute(problem, initial.points, initial.steps).outcome
-        runs.append({"scene": s.name, "success": verdict.success, "strict": verdict.strict_success})
-    n = len(runs)
-    k = sum(r["strict"] for r in runs)
-    return {"scenes": n, "strict_successes": k, "strict_rate": k / n if n else None, "runs": runs}

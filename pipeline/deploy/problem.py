@@ -60,7 +60,7 @@ class Problem:
         self.grasp_zone = _id(m, geom, world.GRASP_ZONE)
         self.pregrasp_zone = _id(m, geom, world.PREGRASP_ZONE)
         self.pregrasp_mocap = int(m.body_mocapid[_id(m, body, world.PREGRASP_BODY)])
-        self.force_adr, self.table_adr = world.sensor_addresses(m, scene)
+        self.force_adr, self.fixed_adr = world.sensor_addresses(m, scene)
         base = _id(m, body, "base")
         self.robot_geom = m.body_rootid[m.geom_bodyid] == base
         self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS

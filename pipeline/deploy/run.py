@@ -1,10 +1,14 @@
-"""The deploy stage: HLP, STO and the straight line on seeded robot scenes, Tables II-III.
+"""The deploy stage: HLP, STO, the free corridor and the straight line on seeded robot
+scenes, Tables II-III.
 
-Every (scene, method) is an independent task (`tasks.run_task`), run on Ray (`parallel`)
-and cached as it finishes (`cache`): a killed sweep resumes, a larger one reuses the
-smaller one's runs. The power checks of the evaluator (`power`) run beside the sweep.
-Outputs: data/deployed/results.parquet and scenes.json, reports/robot.json, robot.md and
-robot_success.png, logs/deploy.rrd.
+Every (scene, method, optimiser seed) is an independent task (`tasks.run_task`), run on Ray
+(`parallel`) and cached as it finishes (`cache`): a killed sweep resumes, a larger one
+reuses the smaller one's runs. The power checks' runs (`tasks.CHECKS`) are tasks too. Every
+run's row goes into one records table (`runs.parquet`, its params, success-detection cases
+and versions in its metadata), and the reports are a pure function of that table
+(`report.build`), so `--report-only --records FILE` rewrites them from a committed file.
+Outputs: <out>/runs.parquet and scenes.json, <reports>/robot.json, robot.md, robot_metrics.json,
+robot_anytime.csv/.png, robot_success.png, logs/deploy.rrd.
 """
 
 from __future__ import annotations
@@ -13,32 +17,20 @@ import json
 import time
 from pathlib import Path
 
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline import parallel, schemas, timings
 from pipeline.atomic import atomic_dir, atomic_file, claims
-from pipeline.deploy import cache, power, report, world
+from pipeline.deploy import cache, markdown, plots, power, report
 from pipeline.deploy.scenes import RobotScene, make_scene
-from pipeline.deploy.tasks import Task, run_task
-from pipeline.params import CONDITIONS, METHODS, DeployParams
-from pipeline.provenance import footer, stamped
+from pipeline.deploy.tasks import CHECKS, Shared, Task, run_task
+from pipeline.errors import InputError
+from pipeline.params import CONDITIONS, METHODS, OPTIMISED, DeployParams
+from pipeline.provenance import versions
 from pipeline.train.adapter import TrainedModels
 
-SETTINGS = ("mode", "samples", "budget_steps", "noise", "patience", "wall_cap", "update")
-DEFINITIONS = {
-    "success": (
-        f"at the final state the target's centre within {world.PREGRASP_RADIUS} m "
-        f"horizontally and {world.PREGRASP_HEIGHT} m vertically of the gripper's pinch site, "
-        "and no object off the table"
-    ),
-    "strict_success": (
-        "success, and no obstacle inside the pre-grasp region or between the fingers (true "
-        "pose), no obstacle toppled (leaning > 45 degrees), no object over the table's edge, "
-        "the target upright"
-    ),
-}
+META_KEY = b"hlp.deploy"  # the records' Parquet metadata: params, detection cases, versions
 
 
 def _models(folder: Path, mode: str, fold: int) -> dict:
@@ -50,39 +42,66 @@ def _models(folder: Path, mode: str, fold: int) -> dict:
     return {"files": files, "fingerprint": cache.folder_fingerprint(folder)}
 
 
-def task_seed(seed: int, condition: str, index: int, method: str) -> tuple[int, int, int, int]:
+def task_seed(seed: int, condition: str, index: int, method: str, seed_index: int) -> tuple:
     """The optimiser's seed of one run: the sweep's seed, the scene's condition and index
-    within it, the method; the same whatever else the sweep runs, so a smaller sweep is a
-    prefix of a larger one run for run (the index was once the position in the whole
-    sweep's list, which made a Generalisation II run depend on the sweep's size)."""
-    return (seed, CONDITIONS.index(condition), index, METHODS.index(method))
+    within it, the method and the seed index; the same whatever else the sweep runs, so a
+    smaller sweep is a prefix of a larger one run for run."""
+    return (seed, CONDITIONS.index(condition), index, METHODS.index(method), seed_index)
+
+
+def plan_tasks(params: DeployParams, models: dict | None) -> list[Task]:
+    """Every run of the sweep (condition by condition, scene by scene), then the power checks'
+    runs on the first `power_scenes` Generalisation I scenes. The straight line and the checks
+    run once (nothing random); an optimised method once per seed."""
+    settings = {
+        "mode": params.mode,
+        "speed_fraction": params.speed_fraction,
+        **params.optimiser.model_dump(),
+    }
+    code = {m: cache.code_fingerprint(m) for m in METHODS}
+    fingerprint = models["fingerprint"] if models else None
+
+    def task(scene: RobotScene, index: int, method: str, seed_index: int, check=None) -> Task:
+        seed = task_seed(params.seed, scene.condition, index, method, seed_index)
+        k = cache.key(
+            scene.to_dict(),
+            method if check is None else f"{method}:{check}",
+            settings,
+            fingerprint if method == "hlp" else None,
+            code[method],
+            seed,
+        )
+        return Task(scene.to_dict(), index, method, seed_index, seed, k, check)
+
+    out = []
+    for condition in params.conditions:
+        for index in range(params.scenes):
+            scene = make_scene(condition, params.seed, index)
+            for s in range(params.seeds):
+                out += [task(scene, index, m, s) for m in params.methods if m in OPTIMISED]
+            if "line" in params.methods:
+                out.append(task(scene, index, "line", 0))
+    for index in range(params.power_scenes):
+        scene = make_scene("generalisation_1", params.seed, index)
+        out.append(task(scene, index, "line", 0, CHECKS[0]))
+        if scene.corridor:
+            out.append(task(scene, index, "corridor", 0, CHECKS[1]))
+    return out
 
 
 def sweep(
-    scenes: list[tuple[int, RobotScene]],
-    params: DeployParams,
-    models_dir: Path,
-    cache_dir: Path,
-    quiet: bool = False,
-) -> tuple[dict, dict]:
-    """Every method on every (index within its condition, scene), from the cache where it
-    can: ({(scene, method): record}, counts of cached and run tasks)."""
+    tasks: list[Task], shared: Shared, params: DeployParams, cache_dir: Path, quiet: bool
+) -> tuple[dict[str, dict], dict]:
+    """Every task, from the cache where it can: ({key: record}, counts of cached and run)."""
     store = cache.ResultCache(cache_dir)
     store.sweep_temporaries()
-    models = _models(models_dir, params.mode, params.fold) if "hlp" in params.methods else None
-    code = {m: cache.code_fingerprint(m) for m in params.methods}
-    settings = {k: getattr(params, k) for k in SETTINGS}
     records, todo = {}, []
-    for index, scene in scenes:
-        for m in params.methods:
-            fingerprint = models["fingerprint"] if m == "hlp" else None
-            seed = task_seed(params.seed, scene.condition, index, m)
-            k = cache.key(scene.to_dict(), m, settings, fingerprint, code[m], seed)
-            record = store.get(scene.name, m, k)
-            if record is None:
-                todo.append(Task(scene.to_dict(), m, seed, k))
-            else:
-                records[(scene.name, m)] = record
+    for t in tasks:
+        record = store.get(t.key)
+        if record is None:
+            todo.append(t)
+        else:
+            records[t.key] = record
     cached = len(records)
     t0 = time.perf_counter()
     for (task,), record in parallel.run_tasks(
@@ -94,11 +113,10 @@ def sweep(
         desc="deploy",
         unit="run",
         quiet=quiet,
-        shared={"settings": settings, "models": models, "threads": params.threads},
+        shared={"shared": shared},
     ):
-        name = task.scene["name"]
-        store.put(name, task.method, task.key, record)
-        records[(name, task.method)] = record
+        store.put(task.key, record)
+        records[task.key] = record
     seconds = time.perf_counter() - t0
     return records, {
         "cached": cached,
@@ -108,63 +126,53 @@ def sweep(
     }
 
 
-def power_checks(params: DeployParams, line_rows: pd.DataFrame) -> dict:
-    """The evaluator's discrimination checks (power.py) as robot.json's `power` section:
-    the floor from the sweep's line runs, the others on the first `power_scenes`
-    Generalisation I scenes."""
-    probe = [make_scene("generalisation_1", params.seed, i) for i in range(params.power_scenes)]
-    out = {}
-    floor = line_rows[line_rows["condition"] == "generalisation_1"]
-    if len(floor):
-        k = int(floor["strict_success"].sum())
-        rate = k / len(floor)
-        ci = report.wilson(k, len(floor))
-        out["line_floor"] = {
-            "summary": (
-                f"the straight line without optimisation reaches strict success in {k} of "
-                f"{len(floor)} Generalisation I scenes ({rate:.0%}, 95% interval "
-                f"{ci[0]:.0%}-{ci[1]:.0%}; at most {power.FLOOR_MAX:.0%} expected)"
-            ),
-            "holds": rate <= power.FLOOR_MAX,
-            "shown": ci[1] <= power.FLOOR_MAX,  # the whole interval within the limit
-            "scenes": len(floor),
-            "strict_successes": k,
-            "strict_rate": rate,
-            "strict_ci": ci,
-        }
-    if probe:
-        im = power.immovable_line(probe)
-        out["immovable_line"] = {
-            "summary": (
-                f"with the obstacles on the straight line immovable ({power.IMMOVABLE_MASS:.0f} "
-                f"kg), the line succeeds in {im['successes']} of {im['scenes']} scenes "
-                "(0 expected)"
-            ),
-            "holds": im["successes"] == 0,
-            **im,
-        }
-        cr = power.corridor_runs(probe)
-        rate = cr["strict_rate"]
-        out["free_corridor"] = {
-            "summary": (
-                f"a sequence through the known free corridor, no optimisation, reaches strict "
-                f"success in {cr['strict_successes']} of {cr['scenes']} scenes that have one "
-                f"(more than {power.CORRIDOR_MIN:.0%} expected)"
-            ),
-            "holds": rate is not None and rate > power.CORRIDOR_MIN,
-            **cr,
-        }
-    cases = power.detection_cases()
-    right = [
-        c["success"] == c["success_expected"] and c["strict_success"] == c["strict_expected"]
-        for c in cases
-    ]
-    out["detection"] = {
-        "summary": f"success detection right on {sum(right)} of {len(cases)} hand-set final states",
-        "holds": all(right),
-        "cases": cases,
-    }
-    return out
+def records_table(rows: list[dict], meta: dict) -> pa.Table:
+    """The runs' rows as the records table (schemas.DEPLOY_RUNS), validated, `meta` (params,
+    detection cases, versions) in its Parquet metadata."""
+    table = pa.Table.from_pylist(rows, schema=schemas.DEPLOY_RUNS)
+    schemas.validate(table, schemas.DEPLOY_RUNS, "deploy runs")
+    blob = json.dumps(meta, sort_keys=True, allow_nan=False).encode()
+    return table.replace_schema_metadata({**(table.schema.metadata or {}), META_KEY: blob})
+
+
+def read_records(path: str | Path) -> tuple[pa.Table, dict]:
+    """A records file written by `records_table`: (table, meta); InputError when it is not
+    one."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"--records {path}: no such file (a deploy run's runs.parquet)")
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowInvalid) as exc:
+        raise InputError(f"--records {path}: not a readable Parquet file: {exc}") from None
+    blob = (table.schema.metadata or {}).get(META_KEY)
+    if blob is None:
+        raise InputError(
+            f"--records {path}: no '{META_KEY.decode()}' metadata; not a deploy run's records"
+        )
+    schemas.validate(table, schemas.DEPLOY_RUNS, f"deploy runs {path}")
+    return table, json.loads(blob)
+
+
+def write_reports(table: pa.Table, meta: dict, reports_dir: Path) -> dict:
+    """robot.json, robot.md, robot_metrics.json, robot_anytime.csv/.png and robot_success.png
+    from the records alone."""
+    result = report.build(table.to_pandas(), meta)
+    reports_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_file(reports_dir / "robot.json") as tmp:
+        tmp.write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
+    with atomic_file(reports_dir / "robot_metrics.json") as tmp:  # `dvc metrics show`
+        tmp.write_text(json.dumps(report.metrics(result), indent=1, allow_nan=False) + "\n")
+    curves = report.anytime_table(result)
+    with atomic_file(reports_dir / "robot_anytime.csv") as tmp:  # a DVC plot
+        curves.to_csv(tmp, index=False)
+    with atomic_file(reports_dir / "robot_anytime.png") as tmp:
+        plots.plot_anytime(result, tmp)
+    with atomic_file(reports_dir / "robot_success.png") as tmp:
+        plots.plot(result, tmp)
+    with atomic_file(reports_dir / "robot.md") as tmp:
+        tmp.write_text(markdown.markdown(result))
+    return result
 
 
 @claims("deploy", out="out_dir", inputs=("models_dir",))
@@ -176,81 +184,62 @@ def run(
     rrd: str | Path | None = None,
     quiet: bool = False,
     cache_dir: str | Path = "data/deploy_cache",
+    records: str | Path | None = None,
 ) -> dict:
-    """Run every scene of `params`; write results.parquet, scenes.json, robot.json/.md/.png."""
+    """Run every task of `params`; write <out>/runs.parquet (and `records`, when given) and
+    scenes.json, then the reports from the records."""
     t0 = time.perf_counter()
     fold = Path(models_dir) / params.mode / f"fold_{params.fold}"
-    indexed = [
-        (i, make_scene(c, params.seed, i)) for c in params.conditions for i in range(params.scenes)
-    ]
-    scenes = [s for _, s in indexed]
-    records, counts = sweep(indexed, params, fold, Path(cache_dir), quiet)
-    order = [(s.name, m) for s in scenes for m in params.methods]
-    df = pd.DataFrame([records[k]["row"] for k in order])
-    table, comparison = report.summarise(df, params.budget_steps)
-    checks = power_checks(params, df[df["method"] == "line"])
-    curves = report.anytime(df, params.budget_steps)
-    result = {
+    models = _models(fold, params.mode, params.fold) if "hlp" in params.methods else None
+    tasks = plan_tasks(params, models)
+    shared = Shared(params.optimiser, params.mode, models, params.threads, params.speed_fraction)
+    found, counts = sweep(tasks, shared, params, Path(cache_dir), quiet)
+    rows = [found[t.key]["row"] for t in tasks if found[t.key]["row"] is not None]
+    meta = {
         "params": params.model_dump(mode="json"),
         "models": str(fold),
-        "definitions": DEFINITIONS,
-        "run": "full" if params.scenes >= report.PREREGISTERED_SCENES else "smoke",
-        "table": table,
-        "comparison": comparison,
-        "claims": report.claims(comparison),
-        "design": report.design(report.PREREGISTERED_SCENES),
-        "power": checks,
-        "anytime": curves.to_dict(orient="records"),
-        "paper": report.PAPER,
-        "sweep_cpu_s": float(df[["setup_cpu_s", "init_cpu_s", "opt_cpu_s"]].sum().sum()),
+        "models_fingerprint": models["fingerprint"] if models else None,
+        "detection": power.detection_cases(),
+        "versions": versions(),
     }
-    seconds = time.perf_counter() - t0
+    table = records_table(rows, meta)
     out_dir, reports_dir = Path(out_dir), Path(reports_dir)
+    scenes = list({t.scene["name"]: t.scene for t in tasks if t.check is None}.values())
     with atomic_dir(out_dir, "deploy") as tmp:
-        table_pa = pa.Table.from_pandas(df, schema=schemas.DEPLOY_RESULTS, preserve_index=False)
-        schemas.validate(table_pa, schemas.DEPLOY_RESULTS, "deploy results")
-        pq.write_table(table_pa, tmp / "results.parquet")
-        (tmp / "scenes.json").write_text(
-            json.dumps([s.to_dict() for s in scenes], indent=1, allow_nan=False) + "\n"
-        )
-    reports_dir.mkdir(parents=True, exist_ok=True)
-    with atomic_file(reports_dir / "robot.json") as tmp:
-        tmp.write_text(json.dumps(stamped(result), indent=2, allow_nan=False) + "\n")
-    headline = {  # `dvc metrics show`: each method's strict-success rate over every scene
-        f"{m}_strict": round(float(g["strict_success"].mean()), 4)
-        for m, g in df.groupby("method", sort=False)
-    }
-    with atomic_file(reports_dir / "robot_anytime.csv") as tmp:  # a DVC plot
-        curves.round(4).to_csv(tmp, index=False)
-    with atomic_file(reports_dir / "robot_anytime.png") as tmp:
-        report.plot_anytime(curves, tmp)
-    with atomic_file(reports_dir / "robot_metrics.json") as tmp:  # `dvc metrics show`
-        tmp.write_text(json.dumps(headline, indent=1, allow_nan=False) + "\n")
+        pq.write_table(table, tmp / "runs.parquet")
+        (tmp / "scenes.json").write_text(json.dumps(scenes, indent=1, allow_nan=False) + "\n")
+    if records:
+        with atomic_file(Path(records)) as tmp:
+            pq.write_table(table, tmp)
+    result = write_reports(table, meta, reports_dir)
+    seconds = time.perf_counter() - t0
     timings.write(reports_dir, "deploy", {**counts, "seconds": seconds})
-    with atomic_file(reports_dir / "robot.md") as tmp:
-        tmp.write_text(report.markdown(result) + footer())
-    with atomic_file(reports_dir / "robot_success.png") as tmp:
-        report.plot(result, tmp)
     if rrd:
-        save_recording(rrd, scenes, records, params)
+        chosen = [t for t in tasks if t.check is None and t.seed_index == 0]
+        save_recording(rrd, chosen, found, params)
     return {**result, "sweep": counts, "seconds": seconds}
 
 
-def save_recording(path, scenes: list[RobotScene], records: dict, params: DeployParams) -> None:
-    """logs/deploy.rrd: the first `rerun_scenes` scenes of each condition, every method,
-    replayed from their cached control sequences."""
+def report_only(records: str | Path, reports_dir: str | Path) -> dict:
+    """The reports of a finished sweep, rewritten from its records file alone."""
+    table, meta = read_records(records)
+    return write_reports(table, meta, Path(reports_dir))
+
+
+def save_recording(path, tasks: list[Task], records: dict, params: DeployParams) -> None:
+    """logs/deploy.rrd: the first `rerun_scenes` scenes of each condition, every method (its
+    first seed), replayed from their cached control sequences."""
     import numpy as np
 
     from pipeline.deploy import init, sto, view
 
     views = []
-    for condition in params.conditions:
-        for scene in [s for s in scenes if s.condition == condition][: params.rerun_scenes]:
-            for m in params.methods:
-                record = records[(scene.name, m)]
-                problem, _ = init.start_problem(scene)
-                run_ = sto.execute(
-                    problem, np.asarray(record["points"]), np.asarray(record["steps"])
-                )
-                views.append(view.make_view(scene, problem.model, run_, record))
+    for t in tasks:
+        if t.index >= params.rerun_scenes:
+            continue
+        record = records[t.key]
+        scene = RobotScene.from_dict(t.scene)
+        problem, _ = init.start_problem(scene)
+        run_ = sto.execute(problem, np.asarray(record["points"]), np.asarray(record["steps"]))
+        views.append(view.make_view(scene, problem.model, run_, record))
     view.save(path, views)

@@ -28,7 +28,7 @@ from pipeline.params import CONDITIONS
 
 ROBOT_SCALE = 1.25  # robot hand width / human hand width (10.5 cm / ~8.5 cm)
 OBJECT_HEIGHT = OBSTACLE_HEIGHT  # m, as in the VR trials
-OBSTACLE_FRICTION = 0.3  # sliding, the lineage's scenes (sto-notes.md)
+OBSTACLE_FRICTION = 0.3  # sliding, the lineage's scenes (docs/robot.md)
 OBSTACLE_MASS = (0.5, 1.0)  # kg, drawn per obstacle (the lineage: 1 kg)
 TARGET_RADIUS, TARGET_HEIGHT = 0.031, 0.106  # m, the VR can (0.025 x 0.085) x ROBOT_SCALE
 TARGET_MASS = 0.35  # kg, a full drinks can

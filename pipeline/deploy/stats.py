@@ -1,20 +1,21 @@
 """Paired statistics of the robot sweep, and the rule that decides a comparison.
 
-Every method runs on the same scenes, so HLP and STO are compared scene by scene:
+The paired unit is the scene: every method runs on the same scenes, an optimised method
+with several optimiser seeds a scene, so a scene's result is its share of successful runs
+over the seeds. For two methods a and b on n scenes, d_i = share_a,i - share_b,i:
 
-- strict success: McNemar's exact test (a two-sided binomial test on the scenes where
-  exactly one method succeeds), Holm's correction over the conditions of the sweep;
-- time to strict success: per scene, the simulation steps (deterministic) or CPU seconds up
-  to the first strict success, a failure censored at the budget; the paired ratio
-  HLP / STO is their geometric mean over scenes, with a percentile bootstrap interval over
-  scenes at the Bonferroni level for the conditions;
-- the anytime curve: the share of scenes solved (strict) within a budget of b steps, for
-  every b up to the budget, from the one run.
+- superiority: a two-sided one-sample t-test of mean(d) = 0;
+- equivalence: two one-sided t-tests (TOST) of |mean(d)| >= `MARGIN`, p the larger of the two;
+- the interval of mean(d): a percentile bootstrap over scenes (`BOOTSTRAP` resamples);
+- speed over the scenes both solve: per scene the mean steps to a clean success over the
+  seeds that reached one, the log ratio a / b tested by a two-sided t-test, its geometric
+  mean with a bootstrap interval; the ratio over every scene (a failure censored at the
+  budget) is reported beside it, not tested, since it mostly restates success;
+- the paper's time claim, as the paper states it: the mean planning effort over a method's
+  successful runs, a / b, with a bootstrap interval over scenes and a one-sided bootstrap p.
 
-The decision rule, fixed before the full sweep (docs/decisions.md): a condition is decided
-for a method when its Holm-adjusted McNemar p is below ALPHA, otherwise not decided at this
-n; a method is faster when the ratio's interval excludes 1. N is pre-registered from
-`mcnemar_power`. Pure functions of the results table.
+Holm's correction runs over every claim tested (`holm`), and `decide` turns the adjusted
+p-values into a verdict. Pure functions of arrays and the results table.
 """
 
 from __future__ import annotations
@@ -23,14 +24,15 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-ALPHA = 0.05  # the family-wise error rate over the sweep's conditions
+ALPHA = 0.05  # the family-wise error rate over every claim tested
+MARGIN = 0.10  # the equivalence margin on a success share (10 points)
 BOOTSTRAP = 10_000  # resamples of scenes
 SEED = 0  # the bootstrap's
 
 
 def holm(pvalues: dict[str, float | None]) -> dict[str, float | None]:
-    """Holm-adjusted p-values (None stays None: no discordant scene, nothing to test)."""
-    named = sorted(((p, k) for k, p in pvalues.items() if p is not None))
+    """Holm-adjusted p-values (None stays None: nothing to test)."""
+    named = sorted((p, k) for k, p in pvalues.items() if p is not None)
     out: dict[str, float | None] = {k: None for k in pvalues}
     running, m = 0.0, len(named)
     for i, (p, k) in enumerate(named):
@@ -39,141 +41,144 @@ def holm(pvalues: dict[str, float | None]) -> dict[str, float | None]:
     return out
 
 
-def mcnemar(a: np.ndarray, b: np.ndarray) -> dict:
-    """Paired binary outcomes (n,) of methods a and b: the four counts, McNemar's exact p."""
-    a, b = np.asarray(a, bool), np.asarray(b, bool)
-    only_a, only_b = int((a & ~b).sum()), int((~a & b).sum())
-    p = stats.binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else None
-    return {
-        "scenes": len(a),
-        "both": int((a & b).sum()),
-        "a_only": only_a,
-        "b_only": only_b,
-        "neither": int((~a & ~b).sum()),
-        "difference": float(a.mean() - b.mean()) if len(a) else None,
-        "mcnemar_p": None if p is None else float(p),
-    }
+def _t_p(d: np.ndarray, null: float, alternative: str) -> float:
+    """The t-test p of mean(d) against `null` ('two-sided', 'greater', 'less'); 0 or 1 when
+    every d is the same (the t statistic is then undefined)."""
+    if len(d) < 2:
+        return 1.0
+    if np.ptp(d) <= 1e-12 * max(1.0, float(np.abs(d).max())):  # no spread: no t statistic
+        diff = float(d.mean()) - null
+        hit = {"two-sided": diff != 0, "greater": diff > 0, "less": diff < 0}[alternative]
+        return 0.0 if hit else 1.0
+    return float(stats.ttest_1samp(d, null, alternative=alternative).pvalue)
 
 
-def mcnemar_power(
-    n: int, p_a_only: float, p_b_only: float, alpha: float = ALPHA, sims: int = 4000
-) -> float:
-    """The probability that McNemar's exact test at `alpha` rejects with n paired scenes,
-    when a scene is 'a only' with probability p_a_only and 'b only' with p_b_only
-    (simulated, seeded; each distinct pair of discordant counts is tested once)."""
-    rng = np.random.default_rng(SEED)
-    draws = rng.multinomial(n, [p_a_only, p_b_only, 1 - p_a_only - p_b_only], size=sims)
-    pairs, which = np.unique(draws[:, :2], axis=0, return_inverse=True)
-    rejects = np.array(
-        [x + y > 0 and stats.binomtest(int(x), int(x + y)).pvalue < alpha for x, y in pairs]
-    )
-    return float(rejects[which.ravel()].mean())
-
-
-def _percentile_interval(x: np.ndarray, level: float) -> list[float]:
-    """Percentile bootstrap interval (BOOTSTRAP resamples, seeded) of the mean of x (n,)."""
+def bootstrap_mean(x: np.ndarray, level: float = 0.95) -> list[float] | None:
+    """Percentile bootstrap interval (over the values) of a mean; None below 2 values."""
+    x = np.asarray(x, float)
+    if len(x) < 2:
+        return None
     rng = np.random.default_rng(SEED)
     means = x[rng.integers(0, len(x), size=(BOOTSTRAP, len(x)))].mean(axis=1)
     q = (1 - level) / 2
     return [float(np.quantile(means, q)), float(np.quantile(means, 1 - q))]
 
 
-def bootstrap_mean(x: np.ndarray, level: float = 0.95) -> list[float] | None:
-    """Percentile bootstrap interval of a mean (None below 2 values): inside the data's
-    range, unlike a t interval on a few skewed times."""
-    x = np.asarray(x, float)
-    return _percentile_interval(x, level) if len(x) >= 2 else None
+def _no_spread(d: np.ndarray) -> bool:
+    return bool(np.ptp(d) <= 1e-12 * max(1.0, float(np.abs(d).max())))
 
 
-def bootstrap_difference(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> list[float]:
-    """Percentile bootstrap interval (over scenes) of the paired difference of rates a - b."""
-    d = np.asarray(a, float) - np.asarray(b, float)
-    return _percentile_interval(d, level) if len(d) else [float("nan"), float("nan")]
+def paired_shares(a: np.ndarray, b: np.ndarray) -> dict:
+    """Two methods' success shares on the same n scenes (n,): the difference, its bootstrap
+    interval, the superiority and equivalence p-values, and the scene counts.
 
-
-def time_ratio(t_a: np.ndarray, t_b: np.ndarray, level: float = 0.95) -> dict:
-    """The paired ratio of times to strict success (n,) (failures already censored): the
-    geometric mean of t_a / t_b, the median ratio and a percentile bootstrap interval of
-    the geometric mean."""
-    log = np.log(np.asarray(t_a, float)) - np.log(np.asarray(t_b, float))
-    if not len(log):
-        return {"scenes": 0, "ratio": None, "median_ratio": None, "ci": None}
-    return {
-        "scenes": len(log),
-        "ratio": float(np.exp(log.mean())),
-        "median_ratio": float(np.exp(np.median(log))),
-        "ci": [float(np.exp(x)) for x in _percentile_interval(log, level)],
-        "level": level,
+    When every scene has the same d the t statistic is undefined; then superiority is the
+    sign test's p (2 x 0.5^n, or 1 for d = 0), and equivalence the exact bound 0.9^n: with
+    |d| <= 1, a mean |d| of at least MARGIN makes a scene differ with probability at least
+    MARGIN, so n tied scenes have probability at most (1 - MARGIN)^n.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = a - b
+    n = len(d)
+    out = {
+        "scenes": n,
+        "a": float(a.mean()) if n else None,
+        "b": float(b.mean()) if n else None,
+        "difference": float(d.mean()) if n else None,
+        "difference_ci": bootstrap_mean(d),
+        "sd": float(d.std(ddof=1)) if n > 1 else None,
+        "a_ahead": int((d > 0).sum()),
+        "b_ahead": int((d < 0).sum()),
+        "tied": int((d == 0).sum()),
+        "p_superiority": None,
+        "p_equivalence": None,
+        "p_margin": None,
     }
-
-
-def censored_times(rows: pd.DataFrame, budget_steps: int) -> pd.DataFrame:
-    """Per scene of one method (rows of the results table): steps and CPU seconds to strict
-    success, a failure censored at the budget (its CPU at the run's CPU per step)."""
-    ok = rows["strict_success"].to_numpy(bool)
-    steps = np.where(ok, rows["steps_to_strict"].fillna(0).to_numpy(float), budget_steps)
-    per_step = rows["step_cpu_us"].fillna(0).to_numpy(float) * 1e-6
-    opt_cpu = np.where(ok, rows["opt_cpu_s"].to_numpy(float), budget_steps * per_step)
-    cpu = rows["init_cpu_s"].to_numpy(float) + opt_cpu
-    return pd.DataFrame(
-        {"scene": rows["scene"].to_numpy(), "steps": np.maximum(steps, 1.0), "cpu_s": cpu}
-    )
-
-
-def anytime(rows: pd.DataFrame, budgets: np.ndarray) -> np.ndarray:
-    """The share of one method's scenes solved (strict) within each budget (steps)."""
-    solved = rows["steps_to_strict"].dropna().to_numpy(float)
-    n = len(rows)
     if not n:
-        return np.zeros(len(budgets))
-    return np.searchsorted(np.sort(solved), budgets, side="right") / n
-
-
-def compare(df: pd.DataFrame, budget_steps: int, a: str = "hlp", b: str = "sto") -> dict[str, dict]:
-    """Per condition: McNemar with Holm's correction, the paired difference's interval, the
-    censored time ratios (steps and CPU) and the verdict of the decision rule."""
-    out, raw = {}, {}
-    conditions = list(dict.fromkeys(df["condition"]))
-    level = 1 - ALPHA / max(1, len(conditions))
-    for c in conditions:
-        rows = df[df["condition"] == c]
-        ra = rows[rows["method"] == a].set_index("scene")
-        rb = rows[rows["method"] == b].set_index("scene")
-        scenes = [s for s in ra.index if s in rb.index]
-        if not scenes:
-            continue
-        ra, rb = ra.loc[scenes].reset_index(), rb.loc[scenes].reset_index()
-        sa, sb = ra["strict_success"].to_numpy(bool), rb["strict_success"].to_numpy(bool)
-        test = mcnemar(sa, sb)
-        ta, tb = censored_times(ra, budget_steps), censored_times(rb, budget_steps)
-        both = sa & sb
-        out[c] = {
-            **test,
-            "difference_ci": bootstrap_difference(sa, sb),
-            "steps_ratio": time_ratio(ta["steps"], tb["steps"], level),
-            "cpu_ratio": time_ratio(ta["cpu_s"], tb["cpu_s"], level),
-            "cpu_ratio_both_solved": time_ratio(ta["cpu_s"][both], tb["cpu_s"][both], level),
-        }
-        raw[c] = test["mcnemar_p"]
-    for c, p in holm(raw).items():
-        out[c]["holm_p"] = p
-        out[c]["verdict"] = verdict(out[c], a, b)
+        return out
+    if _no_spread(d):
+        tied = abs(float(d.mean())) <= 1e-12
+        out["p_superiority"] = 1.0 if tied else min(1.0, 2 * 0.5**n)
+        out["p_equivalence"] = (
+            float((1 - MARGIN) ** n)
+            if tied
+            else (0.0 if abs(float(d.mean())) < MARGIN and n >= 2 else 1.0)
+        )
+    else:
+        out["p_superiority"] = _t_p(d, 0.0, "two-sided")
+        out["p_equivalence"] = max(_t_p(d, -MARGIN, "greater"), _t_p(d, MARGIN, "less"))
+    out["p_margin"] = _t_p(d, MARGIN, "greater")
     return out
 
 
-def verdict(r: dict, a: str = "hlp", b: str = "sto") -> dict:
-    """The decision rule in words: strict success decided for a or b, or not decided at n;
-    time decided faster for a or b when the ratio's interval excludes 1."""
-    p = r.get("holm_p")
-    if p is not None and p < ALPHA:
-        success = a if r["a_only"] > r["b_only"] else b
-    else:
-        success = None
-    ci = (r.get("cpu_ratio") or {}).get("ci")
-    if ci and ci[1] < 1:
-        faster = a
-    elif ci and ci[0] > 1:
-        faster = b
-    else:
-        faster = None
-    return {"strict_success": success, "faster": faster}
+def detectable(sd: float | None, n: int, alpha: float, power: float = 0.8) -> float | None:
+    """The difference a two-sided paired t-test at `alpha` finds with `power` on n scenes
+    whose per-scene differences have standard deviation `sd` (normal approximation)."""
+    if sd is None or n < 2:
+        return None
+    z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
+    return float(z * sd / np.sqrt(n))
+
+
+def log_ratio(a: np.ndarray, b: np.ndarray) -> dict:
+    """Per-scene efforts (n,) of two methods, both > 0: the geometric mean of a / b with a
+    bootstrap interval, its median and the two-sided t-test of the log ratio."""
+    log = np.log(np.asarray(a, float)) - np.log(np.asarray(b, float))
+    if not len(log):
+        return {"scenes": 0, "ratio": None, "ci": None, "median_ratio": None, "p": None}
+    ci = bootstrap_mean(log)
+    return {
+        "scenes": len(log),
+        "ratio": float(np.exp(log.mean())),
+        "ci": None if ci is None else [float(np.exp(x)) for x in ci],
+        "median_ratio": float(np.exp(np.median(log))),
+        "p": _t_p(log, 0.0, "two-sided"),
+    }
+
+
+def ratio_of_means(a: list[np.ndarray], b: list[np.ndarray], bound: float) -> dict:
+    """The paper's time claim: mean effort over a's successful runs / the same of b's, the
+    runs grouped by scene (lists of per-scene arrays, one per scene, possibly empty); a
+    bootstrap over scenes gives its interval and the one-sided p of 'ratio <= bound'."""
+    n = len(a)
+    flat_a, flat_b = np.concatenate(a) if n else [], np.concatenate(b) if n else []
+    if not len(flat_a) or not len(flat_b):
+        return {"ratio": None, "ci": None, "p": None, "runs_a": len(flat_a), "runs_b": len(flat_b)}
+    sums = np.array([[x.sum(), len(x), y.sum(), len(y)] for x, y in zip(a, b, strict=True)])
+    rng = np.random.default_rng(SEED)
+    pick = sums[rng.integers(0, n, size=(BOOTSTRAP, n))].sum(axis=1)  # (B, 4)
+    valid = (pick[:, 1] > 0) & (pick[:, 3] > 0)
+    ratios = (pick[valid, 0] / pick[valid, 1]) / (pick[valid, 2] / pick[valid, 3])
+    return {
+        "ratio": float(flat_a.mean() / flat_b.mean()),
+        "ci": [float(np.quantile(ratios, 0.025)), float(np.quantile(ratios, 0.975))],
+        "p": float((np.sum(ratios >= bound) + 1) / (len(ratios) + 1)),
+        "runs_a": len(flat_a),
+        "runs_b": len(flat_b),
+    }
+
+
+def decide(p_superiority: float | None, p_equivalence: float | None, difference: float | None,
+           a: str, b: str) -> str | None:  # fmt: skip
+    """The decision rule on Holm-adjusted p-values: `a` or `b` (the one ahead) when
+    superiority is shown, 'equivalent' when equivalence within MARGIN is, else None (not
+    decided at this n)."""
+    if p_superiority is not None and p_superiority < ALPHA and difference:
+        return a if difference > 0 else b
+    if p_equivalence is not None and p_equivalence < ALPHA:
+        return "equivalent"
+    return None
+
+
+def anytime(history_steps: pd.Series, history_flags: pd.Series, bit: int,
+            budgets: np.ndarray) -> np.ndarray:  # fmt: skip
+    """The share of runs whose kept sequence has verdict `bit` within each budget [steps]:
+    each run's verdict is that of its last history entry at or below the budget."""
+    if not len(history_steps):
+        return np.zeros(len(budgets))
+    solved = np.zeros(len(budgets))
+    for steps, flags in zip(history_steps, history_flags, strict=True):
+        steps, flags = np.asarray(steps), np.asarray(flags)
+        at = np.searchsorted(steps, budgets, side="right") - 1
+        solved += np.where(at >= 0, (flags[np.maximum(at, 0)] & bit) > 0, False)
+    return solved / len(history_steps)

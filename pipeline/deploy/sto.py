@@ -1,24 +1,26 @@
 """Physics-based stochastic trajectory optimisation (STO) of the mobile Jaco's controls.
 
-After Agboh and Dogar (WAFR 2018, Humanoids 2018) and the Leeds optimisers summarised in
-sto-notes.md. Each iteration samples K noisy control sequences around the current one and
-rolls them all out in MuJoCo (`mujoco.rollout`, one thread per core it is given), prices
-each along its trajectory (`cost`), and updates the sequence:
+After Agboh and Dogar (WAFR 2018, Humanoids 2018) and the Leeds optimisers of that lineage
+(docs/robot.md, "STO"). Each iteration samples K noisy control sequences around the kept
+one and rolls them all out in MuJoCo (`mujoco.rollout`), prices each along its trajectory
+(`cost`), and keeps the cheapest sequence seen so far (`mpc_with_pf`: the minimum over the
+samples and the kept one):
 
-- `greedy`: the cheapest sample replaces the current sequence if it is cheaper;
-- `softmax`: the samples are averaged with weights exp(-h (c - c_min) / (c_max - c_min)),
-  h = 10 (`hitl_trajopt`'s probabilistic update, over whole rollouts), and the average or
-  the cheapest sample, whichever costs less, replaces the current one if it is cheaper.
+- `greedy`: the cheapest of the samples and the kept sequence is kept;
+- `softmax`: the samples are also averaged with weights exp(-h (c - c_min) / (c_max - c_min)),
+  h = 10 (`hitl_trajopt`'s probabilistic update, over whole rollouts); the average is rolled
+  out and takes part in the minimum.
 
 The noise is Gaussian per control point and actuator, `noise` of the half range for a point
-of `point_duration`, less for longer points, times a step size that shrinks after an
-iteration without improvement and grows back after one with. The search stops as soon as a
-rollout reaches `strict_success` (the cheapest such rollout is returned), when the next
+of `POINT_DURATION`, less for longer points, times a step size that shrinks after an
+iteration without improvement and grows back after one with. Success is judged on the kept
+sequence only, never on a noisy sample: the search stops as soon as the kept sequence is a
+clean success (`outcome.Outcome.clean_success`), after `iterations` iterations, when the next
 iteration would exceed `budget_steps` (simulation steps over all rollouts, the initial one
-included: the same budget for every method, so a longer sequence gets fewer iterations),
-or after `patience` iterations without improvement. Both rules count in simulation, so the
-outcome does not depend on the machine; `wall_cap` [s] is only a far safety cap, and a run
-that reaches it says so (`capped`).
+included: the same budget for every method, so a longer sequence gets fewer iterations), or
+after `patience` iterations in which the kept cost fell by no more than `IMPROVEMENT` (the
+lineage's local minimum). Every rule counts in simulation, so the outcome does not depend on
+the machine; `wall_cap` [s] is only a far safety cap, and a run that reaches it says so.
 """
 
 from __future__ import annotations
@@ -31,31 +33,15 @@ import numpy as np
 from mujoco import rollout
 
 from pipeline.deploy import cost, world
-from pipeline.deploy.outcome import Outcome, assess
+from pipeline.deploy.outcome import Outcome, assess, contact_forces, fixed_contacts
 from pipeline.deploy.problem import Problem
+from pipeline.params import OptimiserParams
 
 SOFTMAX_H = 10.0
-
-
-@dataclasses.dataclass(frozen=True)
-class StoParams:
-    """Attributes: samples per iteration, the budget in simulation steps, noise (fraction
-    of each actuator's half range for a point of `point_duration` [s]), the step size's grow
-    and shrink factors and floor, stop rules (patience in iterations; wall_cap [s], a safety
-    cap only), the update rule, the cost weights and the rollout threads."""
-
-    samples: int = 16
-    budget_steps: int = 240_000
-    noise: float = 0.3
-    point_duration: float = 0.5
-    grow: float = 1.25
-    shrink: float = 0.7
-    min_step: float = 0.1
-    patience: int = 8
-    wall_cap: float = 1800.0
-    update: str = "greedy"
-    weights: cost.Weights = dataclasses.field(default_factory=cost.Weights)
-    threads: int = 2
+POINT_DURATION = 0.5  # s: a control point this long gets the full noise
+GROW, SHRINK, MIN_STEP = 1.25, 0.7, 0.1  # the step size's factors and floor
+IMPROVEMENT = 0.01  # a fall of the kept cost by no more than this is no improvement (lineage)
+STOPS = ("clean", "iterations", "budget", "patience", "wall_cap")  # why a search ended
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,23 +53,28 @@ class Evaluation:
     states: np.ndarray  # (K, T, nstate)
     sensors: np.ndarray  # (K, T, nsensordata)
 
-    @property
-    def strict(self) -> np.ndarray:
-        return np.array([o.strict_success for o in self.outcomes], bool)
-
 
 @dataclasses.dataclass(frozen=True)
 class StoResult:
-    points: np.ndarray  # (control_points, 9) the returned control sequence
-    cost_history: list[float]  # best cost after each iteration (index 0: the initial one)
-    strict_success: bool  # the returned sequence's
+    """What one optimisation returned, and its history: after the initial rollout (entry 0)
+    and after every iteration, the steps simulated so far, the kept sequence's cost and its
+    verdicts (`Outcome.flags`)."""
+
+    points: np.ndarray  # (control_points, 9) the kept control sequence
+    outcome: Outcome  # the kept sequence's
+    history_steps: list[int]
+    history_cost: list[float]
+    history_flags: list[int]
     iterations: int
     rollouts: int
+    stop: str  # one of STOPS
     seconds: float  # wall-clock
     cpu_seconds: float  # this process's CPU time (its rollout threads included)
-    steps: int  # simulation steps over every rollout
-    steps_to_success: int | None  # steps simulated up to the first strict success
-    capped: bool  # stopped by the wall-clock cap (then machine-dependent)
+
+    @property
+    def steps(self) -> int:
+        """Simulation steps over every rollout."""
+        return self.history_steps[-1]
 
 
 class Roller:
@@ -103,11 +94,13 @@ class Roller:
             p.model, self.datas, np.tile(p.state0, (len(points), 1)), ctrl
         )
         bad = ~(np.isfinite(states).all(axis=(1, 2)) & np.isfinite(sensors).all(axis=(1, 2)))
-        if bad.any():  # diverged physics: priced out, never chosen
+        if bad.any():  # diverged physics: priced out, never kept
             states = np.where(bad[:, None, None], p.state0, states)
             sensors = np.where(bad[:, None, None], 0.0, sensors)
         finals = p.qpos(states[:, -1])
-        outcomes = [assess(p, q) for q in finals]
+        fixed = fixed_contacts(p, sensors).any(axis=1)
+        force = contact_forces(p, sensors).max(axis=(1, 2), initial=0.0)
+        outcomes = [assess(p, q, c, f) for q, c, f in zip(finals, fixed, force, strict=True)]
         total = (
             cost.along(p, states, sensors, self.weights)
             + np.array(
@@ -124,78 +117,105 @@ class Roller:
         return Evaluation(total, outcomes, states, sensors)
 
 
+def _softmax_mean(candidates: np.ndarray, costs: np.ndarray) -> np.ndarray | None:
+    """The cost-weighted mean of the samples (`hitl_trajopt`'s weights over whole rollouts);
+    None when every sample diverged."""
+    finite = np.isfinite(costs)
+    if not finite.any():
+        return None
+    c = np.where(finite, costs, costs[finite].max())
+    weight = np.exp(-SOFTMAX_H * (c - c.min()) / max(c.max() - c.min(), 1e-8))
+    return np.tensordot(weight / weight.sum(), candidates, axes=1)
+
+
+def stop_reason(
+    settings: OptimiserParams, kept: Outcome, iteration: int, next_steps: int, stale: int
+) -> str:
+    """Why the search ends before iteration `iteration` + 1 ('' while it goes on): the kept
+    sequence is clean, the iteration cap is reached, the next iteration would take the run to
+    `next_steps` simulation steps, past the budget, or `stale` iterations passed without an
+    improvement."""
+    if kept.clean_success:
+        return "clean"
+    if iteration >= settings.iterations:
+        return "iterations"
+    if next_steps > settings.budget_steps:
+        return "budget"
+    return "patience" if stale >= settings.patience else ""
+
+
 def optimise(
     problem: Problem,
     init_points: np.ndarray,
     steps: np.ndarray,
-    params: StoParams,
+    settings: OptimiserParams,
     rng: np.random.Generator,
+    threads: int = 1,
+    weights: cost.Weights | None = None,
 ) -> StoResult:
     """Optimise from `init_points` (points, 9), each held for `steps` simulation steps."""
     t0, c0 = time.perf_counter(), time.process_time()
     steps = np.asarray(steps, int)
     per_rollout = int(steps.sum()) + problem.settle_steps
-    roll = Roller(problem, params.threads, params.weights)
+    roll = Roller(problem, threads, weights or cost.Weights())
     durations = steps * world.TIMESTEP
     scale = (
-        params.noise
+        settings.noise
         * (problem.ctrl_hi - problem.ctrl_lo)[None, :]
         / 2
-        * np.minimum(1.0, params.point_duration / durations)[:, None]
+        * np.minimum(1.0, POINT_DURATION / durations)[:, None]
     )
-    step_size = 1.0
-    best = np.clip(np.asarray(init_points, float), problem.ctrl_lo, problem.ctrl_hi)
-    first = roll(best[None], steps)
-    best_cost, success = float(first.cost[0]), bool(first.strict[0])
-    history, stale, it, rollouts = [best_cost], 0, 0, 1
-    per_iteration = params.samples + (params.update == "softmax")  # + the averaged one
-    capped = False
-    while (
-        not success
-        and (rollouts + per_iteration) * per_rollout <= params.budget_steps
-        and stale < params.patience
-    ):
-        if time.perf_counter() - t0 >= params.wall_cap:
-            capped = True
+    kept = np.clip(np.asarray(init_points, float), problem.ctrl_lo, problem.ctrl_hi)
+    first = roll(kept[None], steps)
+    kept_cost, kept_outcome = float(first.cost[0]), first.outcomes[0]
+    rollouts, iteration, stale, step_size = 1, 0, 0, 1.0
+    history = ([per_rollout], [kept_cost], [kept_outcome.flags])
+    per_iteration = settings.samples + (settings.update == "softmax")  # + the averaged one
+
+    while True:
+        stop = stop_reason(
+            settings, kept_outcome, iteration, (rollouts + per_iteration) * per_rollout, stale
+        )
+        stop = stop or ("wall_cap" if time.perf_counter() - t0 >= settings.wall_cap else "")
+        if stop:
             break
-        it += 1
-        noise = rng.normal(size=(params.samples, *best.shape)) * (step_size * scale)
-        candidates = np.clip(best[None] + noise, problem.ctrl_lo, problem.ctrl_hi)
+        iteration += 1
+        noise = rng.normal(size=(settings.samples, *kept.shape)) * (step_size * scale)
+        candidates = np.clip(kept[None] + noise, problem.ctrl_lo, problem.ctrl_hi)
         ev = roll(candidates, steps)
-        rollouts += params.samples
-        if ev.strict.any():
-            k = int(np.argmin(np.where(ev.strict, ev.cost, np.inf)))
-            best, best_cost, success = candidates[k], float(ev.cost[k]), True
-            history.append(best_cost)
-            break
-        k = int(np.argmin(ev.cost))
-        proposal, proposal_cost = candidates[k], float(ev.cost[k])
-        if params.update == "softmax" and np.isfinite(ev.cost).any():
-            c = np.where(np.isfinite(ev.cost), ev.cost, np.nanmax(ev.cost[np.isfinite(ev.cost)]))
-            weight = np.exp(-SOFTMAX_H * (c - c.min()) / max(c.max() - c.min(), 1e-8))
-            mean = np.tensordot(weight / weight.sum(), candidates, axes=1)
-            averaged = roll(mean[None], steps)
+        rollouts += settings.samples
+        costs, outcomes = list(ev.cost), list(ev.outcomes)
+        if settings.update == "softmax":
+            mean = _softmax_mean(candidates, ev.cost)
+            if mean is not None:
+                averaged = roll(mean[None], steps)
+                candidates = np.concatenate([candidates, mean[None]])
+                costs.append(float(averaged.cost[0]))
+                outcomes.append(averaged.outcomes[0])
             rollouts += 1
-            if averaged.strict[0] or averaged.cost[0] < proposal_cost:
-                proposal, proposal_cost = mean, float(averaged.cost[0])
-                success = bool(averaged.strict[0])
-        if success or proposal_cost < best_cost:
-            best, best_cost = proposal, proposal_cost
-            stale, step_size = 0, min(1.0, step_size * params.grow)
+        k = int(np.argmin(costs))
+        improved = costs[k] < kept_cost - IMPROVEMENT
+        if costs[k] < kept_cost:
+            kept, kept_cost, kept_outcome = candidates[k], float(costs[k]), outcomes[k]
+        if improved:
+            stale, step_size = 0, min(1.0, step_size * GROW)
         else:
-            stale, step_size = stale + 1, max(params.min_step, step_size * params.shrink)
-        history.append(best_cost)
+            stale, step_size = stale + 1, max(MIN_STEP, step_size * SHRINK)
+        for part, value in zip(
+            history, (rollouts * per_rollout, kept_cost, kept_outcome.flags), strict=True
+        ):
+            part.append(value)
     return StoResult(
-        best,
-        history,
-        success,
-        it,
-        rollouts,
-        time.perf_counter() - t0,
-        time.process_time() - c0,
-        rollouts * per_rollout,
-        rollouts * per_rollout if success else None,
-        capped,
+        points=kept,
+        outcome=kept_outcome,
+        history_steps=history[0],
+        history_cost=history[1],
+        history_flags=history[2],
+        iterations=iteration,
+        rollouts=rollouts,
+        stop=stop,
+        seconds=time.perf_counter() - t0,
+        cpu_seconds=time.process_time() - c0,
     )
 
 
@@ -212,7 +232,7 @@ class Execution:
     contact_steps: int  # steps with a robot-obstacle contact
     touched: np.ndarray  # (obstacles,) bool: the robot touched it
     max_force: float  # N, the largest contact force of the robot on an object
-    table_steps: int  # steps with the robot touching the table
+    fixed_steps: int  # steps with the robot touching the table or the floor
     contacts: list[tuple[float, str, float]]  # (time [s], object, force [N]) at each onset
 
 
@@ -224,7 +244,7 @@ def execute(
     roll = Roller(problem, threads, cost.Weights())
     ev = roll(np.asarray(points, float)[None], np.asarray(steps, int))
     states, sensors = ev.states[0], ev.sensors[0]
-    force = np.linalg.norm(sensors[:, problem.force_adr], axis=-1)  # (T, n + 1)
+    force = contact_forces(problem, sensors)  # (T, n + 1)
     touching = force > 1e-6
     names = [o.name for o in problem.scene.obstacles] + ["target"]
     onsets = np.argwhere(touching & ~np.vstack([np.zeros((1, len(names)), bool), touching[:-1]]))
@@ -248,6 +268,6 @@ def execute(
         contact_steps=int(touching[:, :-1].any(axis=1).sum()),
         touched=touching[:, :-1].any(axis=0),
         max_force=float(force.max()) if force.size else 0.0,
-        table_steps=int((sensors[:, problem.table_adr] > 0).sum()),
+        fixed_steps=int(fixed_contacts(problem, sensors).sum()),
         contacts=contacts,
     )

@@ -20,6 +20,7 @@ import rerun.blueprint as rrb
 
 from pipeline import rerun_io
 from pipeline.deploy import world
+from pipeline.deploy.outcome import FORCE_LIMIT
 from pipeline.deploy.scenes import TARGET_HEIGHT, TARGET_RADIUS, RobotScene
 from pipeline.deploy.sto import Execution
 
@@ -110,9 +111,9 @@ class DeployView:
 
 
 def verdict_text(row: dict) -> str:
-    """One line: strict success, or why not."""
-    if row["strict_success"]:
-        return "STRICT SUCCESS"
+    """One line: clean success, or why not."""
+    if row["clean_success"]:
+        return "CLEAN SUCCESS"
     why = []
     if row["error_horizontal_m"] is None or not row["success"]:
         why.append("target not in the pre-grasp region" if not row["dropped"] else "dropped")
@@ -126,7 +127,14 @@ def verdict_text(row: dict) -> str:
             why.append(f"{row[key]} {text}")
     if row["target_toppled"]:
         why.append("target knocked over")
-    kind = "success (paper's), strict failure" if row["success"] else "FAILURE"
+    if row["fixed_steps"]:
+        why.append("the robot touched the table")
+    if row["max_force_n"] is not None and row["max_force_n"] >= FORCE_LIMIT:
+        why.append(f"a push of {row['max_force_n']:.0f} N")
+    kind = (
+        "strict success, not clean" if row["strict_success"]
+        else "success (paper's), strict failure" if row["success"] else "FAILURE"
+    )  # fmt: skip
     return f"{kind}: " + "; ".join(dict.fromkeys(why))
 
 
@@ -142,7 +150,8 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
     info = (
         f"{scene.name} ({scene.condition}), {row['method'].upper()}: {verdict_text(row)}\n\n"
         f"plan: {row['plan']}\n\n"
-        f"init {row['init_s']:.2f} s + opt {row['opt_s']:.2f} s ({row['iterations']} iterations)\n"
+        f"{row['steps']:,} simulation steps, {row['iterations']} iterations, "
+        f"stopped: {row['stop']}\n"
         f"corridor for the hand: {'yes' if scene.corridor else 'no'} "
         f"({scene.corridor_width:.3f} m)\n"
         f"error to the target: {row['error_horizontal_m']:.3f} m horizontal, "
@@ -150,7 +159,7 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
         f"displaced {row['displaced']}, toppled {row['toppled']}, dropped {row['dropped']}, "
         f"over the edge {row['boundary']}, in the hand {row['intruders']}\n"
         f"robot-object contact steps {row['contact_steps']}, largest force "
-        f"{row['max_force_n']:.0f} N, robot-table contact steps {row['table_steps']}"
+        f"{row['max_force_n']:.0f} N, robot-table contact steps {row['fixed_steps']}"
     )
     return DeployView(
         name=f"{scene.name}_{row['method']}",

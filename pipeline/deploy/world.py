@@ -6,13 +6,13 @@ three-finger hand on an omnidirectional base (slide x, slide y, hinge yaw). Ever
 velocity actuator with a force limit: the base's below what it takes to shove a heavy
 object, the arm's the Jaco's own (30.5 / 6.8 N m). The arm's bodies are gravity-compensated
 as a real arm's controller does. Implicit-fast integration (an explicit integrator with stiff
-velocity actuators diverged here, sto-notes.md).
+velocity actuators diverged here, docs/robot.md).
 
 Sensors that the optimiser's cost and the outcome read along a trajectory: the net contact
-force of the robot on each obstacle and on the target, and whether the robot touches the
-table. Two geoms that never collide mark the grasp: `grasp_zone`, the space between the open
-fingers (fixed to the hand), and `pregrasp_zone`, the pre-grasp region (a vertical cylinder
-on a mocap body that the outcome check moves to the pinch site).
+force of the robot on each obstacle and on the target, and whether the robot touches a fixed
+part (the table, the floor). Two geoms that never collide mark the grasp: `grasp_zone`, the
+space between the open fingers (fixed to the hand), and `pregrasp_zone`, the pre-grasp
+region (a vertical cylinder on a mocap body that the outcome check moves to the pinch site).
 """
 
 from __future__ import annotations
@@ -231,8 +231,9 @@ def _grasp_zone(hand) -> None:
 
 
 def _sensors(root: mjcf.RootElement, scene: RobotScene) -> None:
-    """Contact sensors (see `sensor_layout`): the robot's net contact force on every obstacle
-    and on the target (3 values each, world frame [N]), and robot-table contact (1 value)."""
+    """Contact sensors (see `sensor_addresses`): the robot's net contact force on every
+    obstacle and on the target (3 values each, world frame [N]), and its contacts with the
+    fixed parts, the table and the floor (1 value each)."""
     for name in [o.name for o in scene.obstacles] + ["target"]:
         root.sensor.add(
             "contact",
@@ -246,18 +247,22 @@ def _sensors(root: mjcf.RootElement, scene: RobotScene) -> None:
     root.sensor.add(
         "contact", name="robot_table", subtree1="base", body2="table", data="found", num=1
     )
+    root.sensor.add(
+        "contact", name="robot_floor", subtree1="base", geom2="floor", data="found", num=1
+    )
 
 
-def sensor_addresses(model: mujoco.MjModel, scene: RobotScene) -> tuple[np.ndarray, int]:
+def sensor_addresses(model: mujoco.MjModel, scene: RobotScene) -> tuple[np.ndarray, np.ndarray]:
     """Where `_sensors`' values sit in `sensordata`: (objects (n + 1, 3), obstacles then the
-    target, each row its 3 force components; the robot-table contact count)."""
+    target, each row its 3 force components; the fixed parts' contact counts (2,), the table
+    then the floor)."""
 
     def adr(name: str) -> int:
         return int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)])
 
     names = [o.name for o in scene.obstacles] + ["target"]
     forces = np.array([adr(f"force_{n}") + np.arange(3) for n in names])
-    return forces, adr("robot_table")
+    return forces, np.array([adr("robot_table"), adr("robot_floor")])
 
 
 def physics(scene: RobotScene) -> mjcf.Physics:
