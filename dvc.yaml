@@ -405,11 +405,11 @@ stages:
     - reports/robot_anytime.csv:
         cache: false
         template: anytime
-        x: budget_ksteps
+        x: iterations
         y: share
-        x_label: budget [thousand simulation steps]
-        y_label: share of scenes solved (strict)
-        title: Share of robot scenes solved (strict) within a budget, per method (a smoke run; the full sweep is reports/full/)
+        x_label: optimiser iterations
+        y_label: share of runs, clean success
+        title: Robot runs whose kept sequence is a clean success after each iteration (a smoke run, n in robot.md; the full sweep is reports/full/)
   export:
     cmd: hlp export lerobot --in data/ingested --out data/lerobot --splits models
     deps:

@@ -95,26 +95,34 @@ deploy:
     - generalisation_2_5
     - generalisation_2_7
     - generalisation_2_9
-  # Scenes per condition: the first ones of the seeded sequence (the paper used 100: see the
-  # README for the full sweep and how to run it on a Ray cluster).
+  # Scenes per condition: the first ones of the seeded sequence. `dvc repro` runs a labelled
+  # smoke run; the full sweep (reports/full/design.md) runs 30 with 3 seeds.
   scenes: 3
+  # Optimiser seeds per scene and optimised method (the straight line runs once).
+  seeds: 1
   seed: 7
   # Whose models plan HLP's initialisation.
   mode: corrected
   fold: 0
-  # hlp and sto run the same optimiser; line is the straight line without it (the floor).
+  # hlp, sto and corridor run the same optimiser; line is the straight line without it.
   methods:
     - hlp
     - sto
+    - corridor
     - line
-  # The optimiser (the lineage's settings, docs/decisions.md): rollouts per iteration, stop
-  # rules, noise (fraction of each control's half range), update rule (greedy | softmax).
-  samples: 16
-  budget_steps: 240000
-  patience: 8
-  wall_cap: 1800.0
-  noise: 0.3
-  update: greedy
+  # The optimiser, the lineage's settings (docs/robot.md): rollouts an iteration, the budget
+  # in iterations, patience, noise (of each control's half range), update rule, a far cap
+  # in simulation steps and one on the wall clock [s].
+  optimiser:
+    samples: 30
+    iterations: 40
+    patience: 15
+    budget_steps: 4000000
+    noise: 0.3
+    update: greedy
+    wall_cap: 1800.0
+  # Every method's initial sequence moves each joint at most at this share of its limit.
+  speed_fraction: 0.8
   # Runs at once on Ray (0: in this process), rollout threads per run, a cluster's address.
   workers: 2
   threads: 1

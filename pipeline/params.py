@@ -247,7 +247,7 @@ class OptimiserParams(BaseModel):
     samples: Count = 30
     iterations: Count = 40
     patience: Count = 15
-    budget_steps: Count = 1_200_000
+    budget_steps: Count = 4_000_000
     noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
     update: Literal["greedy", "softmax"] = "greedy"
     wall_cap: Annotated[StrictFloat, Field(gt=0)] = 1800.0

@@ -8,10 +8,11 @@ generators' seed 101, never the sweep's seed 7), with the deploy stage's own tas
 
 `run` writes data/pilot/NAME.parquet (the records of every run, each to a generous iteration
 cap with no step limit, so any smaller budget can be read from the runs' histories) and keeps
-a cache in data/pilot/cache. `budget` prints, for budgets on a grid, each condition's and
-method's rise of the clean-success share over the budget's last quarter, and the smallest
-budget where every rise is at most 2 points. `ab` compares two variants' clean successes and
-effort per method, at the lineage's 40 iterations, on the scenes both ran. What the pilot
+a cache in data/pilot/cache. `budget` prints, for iteration budgets on a grid, the largest
+rise of a condition's and method's clean-success share over the budget's last quarter, each
+method's pooled share and rise, and the CPU hours of a sweep at that budget. `ab` compares two
+variants' clean successes and effort per method, at the lineage's 40 iterations, on the scenes
+both ran. What the pilot
 found and chose is in docs/robot.md ("Settings chosen on the pilot").
 """
 
@@ -33,8 +34,7 @@ from pipeline.params import CONDITIONS, DeployParams, OptimiserParams
 PILOT_SEED = 101  # the pilot's scenes; the sweep's are params.yaml's deploy.seed (7)
 FOLDER = Path("data/pilot")
 LINEAGE_ITERATIONS = 40
-GRID = [100_000 * k for k in range(1, 31)]  # candidate budgets [steps]
-PLATEAU = 0.02  # the largest rise of a share over the budget's last quarter
+GRID = [10, 20, 30, 40, 50, 60, 80]  # candidate budgets [iterations]
 
 
 def run(args: argparse.Namespace) -> None:
@@ -59,39 +59,33 @@ def run(args: argparse.Namespace) -> None:
     print(f"{args.name}: {len(rows)} runs ({counts['cached']} from the cache)")
 
 
-def _clean_at(df: pd.DataFrame, budget: float) -> np.ndarray:
-    """Each run's kept verdict (clean) at `budget` steps."""
-    out = []
-    for steps, flags in zip(df["history_steps"], df["history_flags"], strict=True):
-        i = int(np.searchsorted(np.asarray(steps), budget, side="right")) - 1
-        out.append(i >= 0 and bool(flags[i] & CLEAN))
-    return np.array(out)
-
-
 def _read(name: str) -> pd.DataFrame:
     df = pd.read_parquet(FOLDER / f"{name}.parquet")
     return df[df["check"].isna() & (df["method"] != "line")]
 
 
 def budget(args: argparse.Namespace) -> None:
+    """The budget in iterations: per candidate cap, the largest rise of a condition's and
+    method's clean share over the cap's last quarter, each method's pooled rise, and what a
+    sweep of `--runs` such runs would cost in CPU hours at the pilot's CPU per step."""
     df = _read(args.name)
-    chosen = None
-    print("budget [steps]: the largest last-quarter rise (condition, method)")
-    for b in GRID:
-        rises = {
-            key: _clean_at(g, b).mean() - _clean_at(g, 0.75 * b).mean()
-            for key, g in df.groupby(["condition", "method"])
-        }
-        worst = max(rises, key=rises.get)
-        print(f"  {b:>9,}: {100 * rises[worst]:+.0f} points {worst}")
-        if chosen is None and max(rises.values()) <= PLATEAU:
-            chosen = b
-    print(f"smallest budget at the plateau (every rise <= {100 * PLATEAU:.0f} points): {chosen}")
-    if chosen:
-        at = {k: _clean_at(g, chosen).mean() for k, g in df.groupby(["condition", "method"])}
-        print("clean success there:", {f"{c}/{m}": round(v, 2) for (c, m), v in at.items()})
-        runs = df.groupby("method")["steps"].apply(lambda s: np.minimum(s, chosen).mean())
-        print("mean steps a run there:", runs.round(0).to_dict())
+    us = df["opt_cpu_s"].sum() / df["steps"].sum()
+    print(f"{args.name}: {len(df)} runs, {1e6 * us:.1f} CPU us a step")
+    for cap in GRID:
+        start = cap - cap // 4
+        cells, pooled = {}, {}
+        for key, g in df.groupby(["condition", "method"]):
+            cells[key] = _at_iteration(g, cap)[0].mean() - _at_iteration(g, start)[0].mean()
+        for m, g in df.groupby("method"):
+            pooled[m] = (_at_iteration(g, cap)[0].mean(), _at_iteration(g, start)[0].mean())
+        steps = np.mean(_at_iteration(df, cap)[1])
+        worst = max(cells, key=cells.get)
+        text = ", ".join(f"{m} {a:.2f} ({100 * (a - b):+.0f})" for m, (a, b) in pooled.items())
+        print(
+            f"  {cap:>2} iterations: largest cell rise {100 * cells[worst]:+.0f} points {worst}; "
+            f"pooled clean (rise): {text}; {args.runs} runs ~ "
+            f"{args.runs * steps * us / 3600 / 2:.1f} h on 2 cores"
+        )
 
 
 def _at_iteration(df: pd.DataFrame, iteration: int) -> tuple[np.ndarray, np.ndarray]:
@@ -139,6 +133,7 @@ def main() -> None:
     p.set_defaults(func=run)
     p = sub.add_parser("budget")
     p.add_argument("name")
+    p.add_argument("--runs", type=int, default=1080, help="optimised runs of the sweep")
     p.set_defaults(func=budget)
     p = sub.add_parser("ab")
     p.add_argument("a")

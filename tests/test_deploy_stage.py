@@ -79,7 +79,7 @@ def test_deploy_writes_records_reports_and_recording(sample_models, tmp_path):
     assert set(robot["comparison"]["generalisation_1"]) == {"sto", "corridor"}
     assert robot["power"]["detection"]["holds"]
     curves = (tmp_path / "reports" / "robot_anytime.csv").read_text().splitlines()
-    assert curves[0] == "condition,method,budget_ksteps,share" and len(curves) == 1 + 8 * 121
+    assert curves[0] == "condition,method,iterations,share" and len(curves) == 1 + 8 * (3 + 1)
     md = (tmp_path / "reports" / "robot.md").read_text()
     assert "clean success" in md and "Holm" in md and "| Gen I | HLP |" in md
     assert "A smoke run that decides nothing" in md

@@ -73,11 +73,17 @@ def test_the_ratio_of_means_pools_runs_over_scenes():
     assert r["ci"][0] <= r["ratio"] <= r["ci"][1]
 
 
-def test_anytime_reads_the_kept_sequence_at_each_budget():
-    steps = pd.Series([[100, 400, 700], [100, 400], [100]])
-    flags = pd.Series([[0, CLEAN, CLEAN], [0, STRICT], [SUCCESS | STRICT | CLEAN]])
-    share = stats.anytime(steps, flags, CLEAN, np.array([0, 99, 100, 399, 400, 1000]))
-    assert share.tolist() == pytest.approx([0, 0, 1 / 3, 1 / 3, 2 / 3, 2 / 3])
+def test_anytime_reads_the_kept_sequence_after_each_iteration():
+    df = pd.DataFrame(
+        {
+            "condition": "c",
+            "method": "m",
+            "history_flags": [[0, CLEAN, CLEAN], [0, STRICT], [SUCCESS | STRICT | CLEAN]],
+        }
+    )
+    curve = report.anytime(df, 3)
+    assert [x["share"] for x in curve] == pytest.approx([1 / 3, 2 / 3, 2 / 3, 2 / 3], abs=1e-4)
+    assert report.last_quarter(curve, 3) == {"c": {"m": 0.0}}
 
 
 def _records(shares: dict[str, list[float]], seeds: int = 3, budget: int = 100_000) -> pd.DataFrame:
@@ -116,7 +122,7 @@ def _records(shares: dict[str, list[float]], seeds: int = 3, budget: int = 100_0
 def _meta(scenes: int, seeds: int = 3, budget: int = 100_000) -> dict:
     optimiser = OptimiserParams(budget_steps=budget).model_dump(mode="json")
     return {
-        "params": {"scenes": scenes, "seeds": seeds, "optimiser": optimiser},
+        "params": {"scenes": scenes, "seeds": seeds, "optimiser": optimiser, "speed_fraction": 0.8},
         "detection": [],
         "versions": {"python": "3"},
     }
@@ -138,7 +144,7 @@ def test_the_report_decides_a_clear_lead_and_says_what_it_cannot():
     assert all(v["holm_p"] >= v["p"] for v in result["family"].values() if v["p"] is not None)
     text = markdown.markdown(result)
     assert "HLP's lead over STO is not a lead over the free corridor" in text.split("##")[1]
-    # Every run is clean at 1,000 steps or never: the curves are flat over the last quarter.
+    # Every run is clean after one iteration or never: flat over the budget's last quarter.
     assert result["last_quarter_rise"]["generalisation_1"] == pytest.approx(
         {"hlp": 0.0, "sto": 0.0, "corridor": 0.0, "line": 0.0}
     )
@@ -154,6 +160,7 @@ def test_a_small_run_is_labelled_smoke():
 
 def test_verdicts_at_a_smaller_budget_read_the_history():
     records = _records({"hlp": [1.0] * 4, "sto": [1.0] * 4})
-    half = report.at_budget(records, 700)
-    assert not half["clean_success"].any()  # clean only at 1,000 steps
-    assert half["steps_to_clean"].isna().all() and (half["steps"] <= 700).all()
+    start = report.at_iterations(records, 0)
+    assert not start["clean_success"].any()  # clean only after the first iteration
+    assert start["steps_to_clean"].isna().all() and (start["steps"] == 500).all()
+    assert report.at_iterations(records, 1)["clean_success"].all()

@@ -88,8 +88,10 @@ def _settings(report: dict) -> list[str]:
         f"is none); LINE is the straight line with no optimisation (the floor). "
         f"{p['scenes']} scenes a condition, {p['seeds']} optimiser seed(s) a scene and "
         f"optimised method. The optimiser (the lineage's settings): {o['samples']} rollouts "
-        f"an iteration, at most {o['iterations']} iterations, patience {o['patience']}, "
-        f"{o['update']} update, a budget of {o['budget_steps']:,} simulation steps a run; it "
+        f"an iteration, a budget of {o['iterations']} iterations, patience {o['patience']}, "
+        f"{o['update']} update, the joints at most at {p['speed_fraction']:g} of their "
+        f"velocity limits in every initial sequence (a far cap of {o['budget_steps']:,} "
+        "simulation steps a run); it "
         "stops when its kept sequence (the cheapest it has) is a clean success, and every "
         "verdict is that kept sequence's. Effort is counted in simulation steps (the same on "
         "any machine); CPU seconds are this machine's, beside them.",
@@ -218,24 +220,27 @@ def _seeds(report: dict) -> list[str]:
 
 
 def _budget(report: dict) -> list[str]:
-    budget = report["params"]["optimiser"]["budget_steps"]
-    marks = [budget * k // 4 for k in (1, 2, 3, 4)]
-    at = {(x["condition"], x["method"], x["budget_ksteps"]): x["share"] for x in report["anytime"]}
+    cap = report["params"]["optimiser"]["iterations"]
+    marks = sorted({cap // 4, cap // 2, cap - cap // 4, cap})
+    at = {(x["condition"], x["method"], x["iterations"]): x["share"] for x in report["anytime"]}
     lines = [
         "## The budget",
         "",
-        "The share of runs whose kept sequence is a clean success within a budget "
-        "(robot_anytime.csv, a DVC plot), the rise over the budget's last quarter, and how "
-        "the searches ended.",
+        f"The budget is the lineage's: {cap} iterations of "
+        f"{report['params']['optimiser']['samples']} rollouts, the same for every method "
+        "(a method's longer sequences cost it more simulation steps, counted as its effort). "
+        "The share of runs whose kept sequence is a clean success after a number of "
+        "iterations (robot_anytime.csv, a DVC plot), its rise over the budget's last quarter, "
+        "the rollout's length, and how the searches ended.",
         "",
-        "| condition | method | "
-        + " | ".join(f"{b // 1000:,}k" for b in marks)
-        + " | last-quarter rise | stops (clean / iterations / budget / patience) |",
-        "|---|---|" + "---|" * (len(marks) + 2),
-    ]
+        "| condition | method | " + " | ".join(f"{b} it." for b in marks)
+        + " | last-quarter rise | steps a rollout | stops (clean / iterations / budget / "
+        "patience) |",
+        "|---|---|" + "---|" * (len(marks) + 3),
+    ]  # fmt: skip
     for c, methods in report["table"].items():
         for m, r in methods.items():
-            cells = [_pct(at.get((c, m, round(b / 1000, 3)))) for b in marks]
+            cells = [_pct(at.get((c, m, b))) for b in marks]
             rise = report["last_quarter_rise"].get(c, {}).get(m)
             st = r["stops"]
             stops = " / ".join(
@@ -244,7 +249,8 @@ def _budget(report: dict) -> list[str]:
             lines.append(
                 f"| {SHORT.get(c, c)} | {NAMES[m]} | "
                 + " | ".join(cells)
-                + f" | {_pts(rise)} | {stops if m != 'line' else '–'} |"
+                + f" | {_pts(rise)} | {_num(r['rollout_steps_mean'])} | "
+                + f"{stops if m != 'line' else '–'} |"
             )
     return lines
 
@@ -323,7 +329,7 @@ def markdown(report: dict) -> str:
         "",
         "![success per method and condition](robot_success.png)",
         "",
-        "![share of clean successes within a budget](robot_anytime.png)",
+        "![share of clean successes after each iteration](robot_anytime.png)",
         "",
         "Made with " + ", ".join(f"{k} {v}" for k, v in versions.items()) + ".",
     ]

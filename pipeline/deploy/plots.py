@@ -1,5 +1,5 @@
 """The robot report's figures, from robot.json: success per method and condition (three
-definitions, one kind of interval), and the share of clean successes within a budget."""
+definitions, one kind of interval), and the share of clean successes after each iteration."""
 
 from __future__ import annotations
 
@@ -79,8 +79,8 @@ def plot(report: dict, path: str | Path) -> None:
 
 
 def plot_anytime(report: dict, path: str | Path) -> None:
-    """The share of runs whose kept sequence is a clean success within each budget, a panel
-    per condition."""
+    """The share of runs whose kept sequence is a clean success after each number of
+    iterations, a panel per condition."""
     plt = _pyplot()
     curves = report["anytime"]
     conditions = list(dict.fromkeys(x["condition"] for x in curves))
@@ -92,16 +92,16 @@ def plot_anytime(report: dict, path: str | Path) -> None:
         for m in METHODS:
             pts = [x for x in curves if x["condition"] == c and x["method"] == m]
             if pts:
-                ax.step([x["budget_ksteps"] for x in pts], [x["share"] for x in pts],
+                ax.step([x["iterations"] for x in pts], [x["share"] for x in pts],
                         where="post", color=COLOURS[m], label=LABELS[m])  # fmt: skip
         ax.set_title(_short(c))
-        ax.set_xlabel("budget [thousand simulation steps]")
+        ax.set_xlabel("optimiser iterations")
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("share of runs, clean success")
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False)
-    fig.suptitle(f"Clean successes within a budget ({report['run']} run, {_n(report)})")
+    fig.suptitle(f"Clean successes after each iteration ({report['run']} run, {_n(report)})")
     fig.tight_layout(rect=(0, 0.1, 1, 0.93))
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)

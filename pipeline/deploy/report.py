@@ -45,7 +45,6 @@ PREREGISTERED_SCENES = 30  # N a condition of the full sweep (reports/full/desig
 CLAIM_SUCCESS_MARGIN = 0.10  # the paper (Table II): HLP's success at least STO's + 10 points
 CLAIM_TIME_RATIO = 0.2  # the paper (Table II): HLP's planning time at most 1/5 of STO's
 FORCE_LIMIT = outcome.FORCE_LIMIT
-BUDGET_POINTS = 121  # budgets of the anytime curves, 0 to the budget
 DEFINITIONS = {
     "success": (
         f"at the final state the target's centre within {world.PREGRASP_RADIUS} m "
@@ -75,7 +74,7 @@ def _interval(shares: np.ndarray) -> list[float] | None:
     return stats.bootstrap_mean(shares)
 
 
-def method_summary(g: pd.DataFrame, budget: int) -> dict:
+def method_summary(g: pd.DataFrame) -> dict:
     """One cell of Tables II-III: a method's runs on a condition's scenes."""
     scenes = sorted(set(g["scene"]))
     out = {"scenes": len(scenes), "runs": len(g), "seeds": int(g["seed"].nunique())}
@@ -98,6 +97,9 @@ def method_summary(g: pd.DataFrame, budget: int) -> dict:
     out["iterations_mean"] = float(g["iterations"].mean())
     out["stops"] = {k: int(v) for k, v in g["stop"].value_counts().sort_index().items()}
     out["at_budget"] = int((g["stop"].isin(["budget", "iterations"])).sum())
+    out["rollout_steps_mean"] = float(
+        np.mean([h[0] for h in g["history_steps"]]) if len(g) else 0.0
+    )
     out["duration_s_mean"] = float(g["duration_s"].mean())
     out["toppled_runs"] = int((g["toppled"] > 0).sum())
     out["dropped_runs"] = int((g["dropped"] > 0).sum())
@@ -108,7 +110,6 @@ def method_summary(g: pd.DataFrame, budget: int) -> dict:
     out["force_over_limit_runs"] = int((g["max_force_n"] >= FORCE_LIMIT).sum())
     out["strict_not_clean_runs"] = int((g["strict_success"] & ~g["clean_success"]).sum())
     out["displaced_mean"] = float(g["displaced"].mean())
-    out["budget_steps"] = budget
     return out
 
 
@@ -247,51 +248,46 @@ def _claim_verdict(name: str, claim: dict) -> str:
     return "contradicted" if ci[0] > CLAIM_TIME_RATIO else "not decided"
 
 
-def at_budget(df: pd.DataFrame, budget: float) -> pd.DataFrame:
-    """The runs as they stood at `budget` steps: each run's verdicts are its kept sequence's
-    at its last history entry within the budget (steps and steps_to_* cut there)."""
+def _kept_at(history: pd.Series, iteration: int) -> list:
+    """Each run's history entry after `iteration` iterations (its last, if it stopped
+    before)."""
+    return [h[min(iteration, len(h) - 1)] for h in history]
+
+
+def at_iterations(df: pd.DataFrame, iteration: int) -> pd.DataFrame:
+    """The runs as they stood after `iteration` iterations: each run's verdicts are its kept
+    sequence's there, its steps and steps to each verdict cut there."""
     out = df.copy()
+    steps = np.array(_kept_at(df["history_steps"], iteration), float)
+    flags = np.array(_kept_at(df["history_flags"], iteration), int)
     for name, bit in VERDICTS.items():
-        out[name] = [
-            bool(f[max(0, int(np.searchsorted(s, budget, side="right")) - 1)] & bit)
-            for s, f in zip(df["history_steps"], df["history_flags"], strict=True)
-        ]
-        key = (
-            f"steps_to_{name.replace('_success', '')}" if name != "success" else "steps_to_success"
-        )
-        out[key] = df[key].where(df[key] <= budget)
-    out["steps"] = np.minimum(df["steps"], budget)
+        out[name] = (flags & bit) > 0
+        key = "steps_to_" + {"success": "success", "strict_success": "strict"}.get(name, "clean")
+        out[key] = df[key].where(df[key] <= steps)
+    out["steps"] = steps
+    out["iterations"] = np.minimum(df["iterations"], iteration)
     return out
 
 
-def anytime(df: pd.DataFrame, budget: int) -> list[dict]:
-    """(condition, method, budget_ksteps, share) of clean successes within every budget."""
-    budgets = np.linspace(0, budget, BUDGET_POINTS)
+def anytime(df: pd.DataFrame, iterations: int) -> list[dict]:
+    """(condition, method, iterations, share) of runs whose kept sequence is a clean success
+    after each number of iterations up to the budget (the line: its one rollout)."""
     out = []
     for (c, m), g in df.groupby(["condition", "method"], sort=False):
-        share = stats.anytime(g["history_steps"], g["history_flags"], outcome.CLEAN, budgets)
-        out += [
-            {
-                "condition": c,
-                "method": m,
-                "budget_ksteps": round(b / 1000, 3),
-                "share": round(float(s), 4),
-            }
-            for b, s in zip(budgets, share, strict=True)
-        ]
+        flags = g["history_flags"]
+        for i in range(iterations + 1):
+            share = float(np.mean([(f & outcome.CLEAN) > 0 for f in _kept_at(flags, i)]))
+            out.append({"condition": c, "method": m, "iterations": i, "share": round(share, 4)})
     return out
 
 
-def last_quarter(curves: list[dict], budget: int) -> dict:
+def last_quarter(curves: list[dict], iterations: int) -> dict:
     """{condition: {method: the rise of the clean share over the budget's last quarter}}."""
+    start = iterations - iterations // 4
+    at = {(x["condition"], x["method"], x["iterations"]): x["share"] for x in curves}
     out: dict = {}
-    marks = {round(0.75 * budget / 1000, 3), round(budget / 1000, 3)}
-    at = {(x["condition"], x["method"], x["budget_ksteps"]): x["share"] for x in curves
-          if x["budget_ksteps"] in marks}  # fmt: skip
     for c, m, _ in at:
-        out.setdefault(c, {})[m] = (
-            at[(c, m, round(budget / 1000, 3))] - at[(c, m, round(0.75 * budget / 1000, 3))]
-        )
+        out.setdefault(c, {})[m] = round(at[(c, m, iterations)] - at[(c, m, start)], 4)
     return out
 
 
@@ -380,19 +376,19 @@ def wilson(k: int, n: int, z: float = 1.96) -> list[float] | None:
 def build(records: pd.DataFrame, meta: dict) -> dict:
     """robot.json: every number of the report, from the records and their metadata."""
     params = meta["params"]
-    budget = params["optimiser"]["budget_steps"]
+    budget = params["optimiser"]["iterations"]
     sweep = records[records["check"].isna()]
     table = {}
     for c in [c for c in CONDITIONS if c in set(sweep["condition"])]:
         rows = sweep[sweep["condition"] == c]
         table[c] = {
-            m: method_summary(rows[rows["method"] == m], budget)
+            m: method_summary(rows[rows["method"] == m])
             for m in METHODS
             if (rows["method"] == m).any()
         }
     decided = verdicts(sweep)
     curves = anytime(sweep, budget)
-    half = verdicts(at_budget(sweep, budget / 2))
+    half = verdicts(at_iterations(sweep, budget // 2))
     n = min((r["scenes"] for t in table.values() for r in t.values()), default=0)
     detectable = {
         c: {
@@ -436,6 +432,4 @@ def metrics(result: dict) -> dict:
 
 def anytime_table(result: dict) -> pd.DataFrame:
     """The anytime curves as the DVC plot's CSV."""
-    return pd.DataFrame(
-        result["anytime"], columns=["condition", "method", "budget_ksteps", "share"]
-    )
+    return pd.DataFrame(result["anytime"], columns=["condition", "method", "iterations", "share"])

@@ -131,7 +131,7 @@ def records_table(rows: list[dict], meta: dict) -> pa.Table:
     detection cases, versions) in its Parquet metadata."""
     table = pa.Table.from_pylist(rows, schema=schemas.DEPLOY_RUNS)
     schemas.validate(table, schemas.DEPLOY_RUNS, "deploy runs")
-    blob = json.dumps(meta, sort_keys=True, allow_nan=False).encode()
+    blob = json.dumps(meta, allow_nan=False).encode()  # in order: robot.json keeps it
     return table.replace_schema_metadata({**(table.schema.metadata or {}), META_KEY: blob})
 
 

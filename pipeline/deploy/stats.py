@@ -21,7 +21,6 @@ p-values into a verdict. Pure functions of arrays and the results table.
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 from scipy import stats
 
 ALPHA = 0.05  # the family-wise error rate over every claim tested
@@ -168,17 +167,3 @@ def decide(p_superiority: float | None, p_equivalence: float | None, difference:
     if p_equivalence is not None and p_equivalence < ALPHA:
         return "equivalent"
     return None
-
-
-def anytime(history_steps: pd.Series, history_flags: pd.Series, bit: int,
-            budgets: np.ndarray) -> np.ndarray:  # fmt: skip
-    """The share of runs whose kept sequence has verdict `bit` within each budget [steps]:
-    each run's verdict is that of its last history entry at or below the budget."""
-    if not len(history_steps):
-        return np.zeros(len(budgets))
-    solved = np.zeros(len(budgets))
-    for steps, flags in zip(history_steps, history_flags, strict=True):
-        steps, flags = np.asarray(steps), np.asarray(flags)
-        at = np.searchsorted(steps, budgets, side="right") - 1
-        solved += np.where(at >= 0, (flags[np.maximum(at, 0)] & bit) > 0, False)
-    return solved / len(history_steps)
