@@ -117,12 +117,12 @@ deploy:
     samples: 30
     iterations: 40
     patience: 15
-    budget_steps: 4000000
+    budget_steps: 8000000
     noise: 0.3
     update: greedy
     wall_cap: 1800.0
   # Every method's initial sequence moves each joint at most at this share of its limit.
-  speed_fraction: 0.8
+  speed_fraction: 0.5
   # Runs at once on Ray (0: in this process), rollout threads per run, a cluster's address.
   workers: 2
   threads: 1

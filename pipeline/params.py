@@ -247,7 +247,7 @@ class OptimiserParams(BaseModel):
     samples: Count = 30
     iterations: Count = 40
     patience: Count = 15
-    budget_steps: Count = 4_000_000
+    budget_steps: Count = 8_000_000
     noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
     update: Literal["greedy", "softmax"] = "greedy"
     wall_cap: Annotated[StrictFloat, Field(gt=0)] = 1800.0
@@ -285,7 +285,7 @@ class DeployParams(_Section):
     fold: NonNegative = 0
     methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)] = METHODS  # type: ignore[valid-type]
     optimiser: OptimiserParams = OptimiserParams()
-    speed_fraction: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.8
+    speed_fraction: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.5
     workers: Annotated[StrictInt, Field(ge=0, le=4096)] = 2
     threads: Annotated[StrictInt, Field(ge=1, le=64)] = 1
     ray_address: StrictStr | None = None

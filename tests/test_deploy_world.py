@@ -271,3 +271,10 @@ def test_deploy_params_are_checked(tmp_path):
     ):
         (tmp_path / "params.yaml").write_text(f"deploy:\n  {bad}\n")
         assert main(["deploy", "--params", str(tmp_path / "params.yaml")]) == 2, bad
+
+
+def test_the_initial_sequences_speed_is_one_setting():
+    from pipeline.deploy import init
+    from pipeline.params import DeployParams
+
+    assert DeployParams().speed_fraction == init.SPEED_FRACTION  # params.py's default is init's
