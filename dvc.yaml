@@ -157,6 +157,7 @@ stages:
     - pipeline/schemas.py
     - pipeline/segmented.py
     - pipeline/select/__init__.py
+    - pipeline/select/candidates.py
     - pipeline/select/run.py
     - pipeline/tables.py
     - pipeline/train/__init__.py
@@ -173,6 +174,76 @@ stages:
     - train
     outs:
     - selectors
+  heldout:
+    cmd: hlp heldout --ingest data/ingested --segmented data/segmented --out data/heldout --reports reports
+    deps:
+    - data/ingested/trials.parquet
+    - data/ingested/frames
+    - data/ingested/objects.parquet
+    - data/ingested/interactions.parquet
+    - data/segmented/corrected
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/arm.py
+    - pipeline/core/exact.py
+    - pipeline/core/examples.py
+    - pipeline/core/geometry.py
+    - pipeline/core/layout.py
+    - pipeline/core/layout_segmentation.py
+    - pipeline/core/metric.py
+    - pipeline/core/modes.py
+    - pipeline/core/planner.py
+    - pipeline/core/rows.py
+    - pipeline/core/segmentation.py
+    - pipeline/core/selection.py
+    - pipeline/core/taskspace.py
+    - pipeline/dataset.py
+    - pipeline/demos.py
+    - pipeline/errors.py
+    - pipeline/evaluate/__init__.py
+    - pipeline/evaluate/planning.py
+    - pipeline/heldout
+    - pipeline/ingested.py
+    - pipeline/parallel.py
+    - pipeline/params.py
+    - pipeline/provenance.py
+    - pipeline/schemas.py
+    - pipeline/segmented.py
+    - pipeline/select/__init__.py
+    - pipeline/select/candidates.py
+    - pipeline/tables.py
+    - pipeline/train/__init__.py
+    - pipeline/train/adapter.py
+    - pipeline/train/fold.py
+    - pipeline/train/gp.py
+    - pipeline/train/learners.py
+    - pipeline/train/sampling.py
+    - pipeline/train/selector.py
+    - pipeline/train/store.py
+    params:
+    - heldout
+    - select
+    - train
+    outs:
+    - data/heldout
+    - reports/scene_heldout.md:
+        cache: false
+    - reports/scene_heldout.png:
+        cache: false
+    metrics:
+    - reports/scene_heldout.json:
+        cache: false
+    plots:
+    - reports/scene_heldout.csv:
+        cache: false
+        template: bar_horizontal
+        x: s_hlp
+        y: what
+        x_label: s_HLP on scenes nobody in training did (trial mean)
+        y_label: method or ceiling
+        title: The planner on held-out scenes against the people's own agreement
   curve:
     cmd: hlp curve --ingest data/ingested --segmented data/segmented --models models --selectors selectors --out data/curve --reports reports
     deps:
@@ -212,7 +283,9 @@ stages:
     - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
-    - pipeline/select
+    - pipeline/select/__init__.py
+    - pipeline/select/candidates.py
+    - pipeline/select/curve.py
     - pipeline/tables.py
     - pipeline/train/__init__.py
     - pipeline/train/adapter.py

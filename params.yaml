@@ -79,6 +79,14 @@ select:
   seed: 1
   workers: 2
 
+heldout:
+  # Scenes nobody in training did: folds over the 30 shared scenes and the participants
+  # together (docs/decisions.md, "Scenes nobody in training did").
+  mode: corrected
+  folds: 5
+  seed: 1
+  workers: 2
+
 curve:
   # The learning curve: s_HLP on unseen participants against the number of training
   # participants, both selections (docs/decisions.md, "Select").

@@ -22,6 +22,7 @@ from pipeline.params import (
     CurveParams,
     DataParams,
     DeployParams,
+    HeldoutParams,
     IngestParams,
     SegmentParams,
     SelectParams,
@@ -114,6 +115,25 @@ def _select(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     print(f"select: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _heldout(args: argparse.Namespace) -> int:
+    from pipeline.heldout.run import run
+
+    params = read(HeldoutParams, args.params, _workers(args))
+    train, select = read(TrainParams, args.params), read(SelectParams, args.params)
+    t0 = time.perf_counter()
+    r = run(params, train, select, args.ingest, args.segmented, args.out, args.reports,
+            args.quiet)  # fmt: skip
+    text = ", ".join(f"{m} {v['s_hlp']:.3f}" for m, v in {**r["methods"], **r["ceiling"]}.items())
+    gap = r["gap_closed"]
+    print(
+        f"heldout [{params.mode}]: {r['trials']} trials on {r['scenes']} scenes: {text}; "
+        + (f"gap closed {gap['pooled']:.2f}" if gap else "no gap"),
+        file=sys.stderr,
+    )
+    print(f"heldout: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -381,6 +401,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_select)
 
+    p = sub.add_parser("heldout", help="the planner on scenes nobody in its training did")
+    p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
+    p.add_argument("--segmented", default="data/segmented", help="segment output folder")
+    p.add_argument("--out", default="data/heldout", help="its learners, selectors and trials")
+    p.add_argument("--reports", default="reports", help="where scene_heldout.* go")
+    p.add_argument("--params", default="params.yaml", help="params file")
+    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_heldout)
+
     p = sub.add_parser("curve", help="s_HLP on unseen participants against training size")
     p.add_argument("--ingest", default="data/ingested", help="ingest output folder")
     p.add_argument("--segmented", default="data/segmented", help="segment output folder")
@@ -528,6 +558,7 @@ _INPUTS = {
     "train": (("inp", "--in", "segment"),),
     "select": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
                ("models", "--models", "train")),
+    "heldout": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment")),
     "curve": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),
               ("models", "--models", "train"), ("selectors", "--selectors", "select")),
     "evaluate": (("ingest", "--ingest", "ingest"), ("segmented", "--segmented", "segment"),

@@ -198,6 +198,24 @@ class SelectParams(_Section):
     workers: Workers = 2
 
 
+class HeldoutParams(_Section):
+    """Section `heldout` of params.yaml: the scene-held-out protocol (docs/decisions.md,
+    "Scenes nobody in training did").
+
+    Attributes:
+        mode: whose learners and selector (the train and select stages' recipes).
+        folds: folds over the shared scenes and the participants together.
+        seed: seeds the folds and the random baseline.
+        workers: worker processes (folds and inner groups in parallel).
+    """
+
+    section: ClassVar[str] = "heldout"
+    mode: PaperMode = "corrected"
+    folds: Annotated[StrictInt, Field(ge=2, le=30)] = 5
+    seed: NonNegative = 1
+    workers: Workers = 2
+
+
 class CurveParams(_Section):
     """Section `curve` of params.yaml: the learning curve (s_HLP on unseen participants
     against the number of training participants).
@@ -311,7 +329,7 @@ class DataParams(_Section):
         return [self.source] if isinstance(self.source, str) else list(self.source)
 
 
-SECTIONS = ("data", "ingest", "segment", "train", "select", "curve", "deploy")
+SECTIONS = ("data", "ingest", "segment", "train", "select", "heldout", "curve", "deploy")
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

@@ -338,18 +338,22 @@ def evaluate_fold(
     training: list[str] | None = None,
     seed: int = 1,
     on_learned: Callable[[TestDemo, Plan, LearnedSelector], None] | None = None,
+    only: frozenset[tuple[str, int]] | None = None,
 ) -> list[dict]:
     """Per (trial, method) results of one mode and fold (module docstring). The learned
     selection needs this fold's selector in `selectors_dir`; the majority baseline the
     fold's `training` participants; the baselines are scored in the modes that score by the
     paper's E_n. `on_learned(demo, plan, selector)` sees every plan of the learned
-    selection (the calibration's candidates are read from them)."""
+    selection (the calibration's candidates are read from them). `only`: plan just these
+    (participant, trial) demos."""
     q = quirks(mode)
     models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode, fold, participants)
     selector = _selector(selectors_dir, mode, fold, participants)
     others = majority_choices(ingest_dir, seg_dir, mode, training) if training else {}
     out = []
     for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        if only is not None and (demo.participant, demo.trial) not in only:
+            continue
         # Both selections plan from one `prepare` of the scene; each one's plan_seconds
         # counts that shared part, as if it had planned alone.
         t0 = time.perf_counter()
@@ -436,11 +440,14 @@ def evaluate_fold(
     return out
 
 
-def planned_candidates(ingest_dir, seg_dir, mode: str, participants, models):
+def planned_candidates(ingest_dir, seg_dir, mode: str, participants, models, exclude=frozenset()):
     """(demo, plan, per row per element agreement with the person) for every segmented demo
-    of `participants`, planned by `models` with the paper's rule and every element of every
-    row described (`plan.options`: what a selection chooses among)."""
+    of `participants` but those in `exclude` ((participant, trial)), planned by `models` with
+    the paper's rule and every element of every row described (`plan.options`: what a
+    selection chooses among)."""
     q = quirks(mode)
     for demo in test_demos(ingest_dir, seg_dir, mode, participants):
+        if (demo.participant, demo.trial) in exclude:
+            continue
         p = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q, describe=True)
         yield demo, p, element_agreements(demo, p.options.rows)

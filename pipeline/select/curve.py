@@ -29,7 +29,7 @@ from pipeline.errors import SourceError
 from pipeline.evaluate.planning import evaluate_fold
 from pipeline.params import CurveParams, SelectParams, TrainParams
 from pipeline.provenance import stamped
-from pipeline.select.run import group_candidates, write_candidates
+from pipeline.select.candidates import group_candidates, write_candidates
 from pipeline.train import selector as S
 from pipeline.train.fold import train_fold
 from pipeline.train.splits import fold_participants, read_splits

@@ -14,70 +14,17 @@ Outputs, under `out` (`selectors/` in dvc.yaml):
 from __future__ import annotations
 
 import json
-import tempfile
 from pathlib import Path
-
-import pandas as pd
 
 from pipeline import parallel
 from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
-from pipeline.evaluate.planning import planned_candidates
 from pipeline.params import SelectParams, TrainParams
 from pipeline.provenance import stamped
+from pipeline.select.candidates import group_candidates, write_candidates
 from pipeline.train import selector as S
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.fold import train_fold
 from pipeline.train.splits import fold_participants, read_splits
-
-
-def group_candidates(
-    ingest_dir: str,
-    seg_dir: str,
-    mode: str,
-    fold: int,
-    group: int,
-    held: list[str],
-    rest: list[str],
-    train: TrainParams,
-    inner_mc_splits: int,
-) -> tuple[list[dict], list[dict]]:
-    """(element rows, paper path rows) of every demo of `held`, planned by learners trained
-    on `rest` only: every element of every row, its features and its agreement with the
-    person; and the paper's candidate paths with their arm collision."""
-    inner = train.model_copy(update={"mc_splits": inner_mc_splits})
-    inner_fold = 1000 + 10 * fold + group  # its own random stream (train.fold.fold_seed)
-    elements, paths = [], []
-    with tempfile.TemporaryDirectory(prefix="hlp-select-") as tmp:
-        train_fold(seg_dir, tmp, mode, inner_fold, rest, inner, validate=False)
-        models = TrainedModels(Path(tmp) / mode / f"fold_{inner_fold}", mode, inner_fold, held)
-        for demo, p, agreements in planned_candidates(ingest_dir, seg_dir, mode, held, models):
-            key = {"participant": demo.participant, "trial": demo.trial}
-            opts = p.options
-            paper = [set(row) for row in zip(*opts.paper_paths, strict=True)] or []
-            for r, (features, agree) in enumerate(zip(opts.features, agreements, strict=True)):
-                for i, (f, a) in enumerate(zip(features, agree, strict=True)):
-                    elements.append(
-                        {
-                            **key,
-                            "block": demo.block,
-                            "group": group,
-                            "row": r,
-                            "element": i,
-                            "paper": i in paper[r],
-                            **dict(zip(S.FEATURES, f.tolist(), strict=True)),
-                            "agreement": a,
-                        }
-                    )
-            for k, (path, collision) in enumerate(
-                zip(opts.paper_paths, p.path_collisions, strict=True)
-            ):
-                paths += [
-                    {**key, "path": k, "row": r, "element": i, "collision": collision}
-                    for r, i in enumerate(path)
-                ]
-    return elements, paths
 
 
 @claims("select", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))
@@ -140,18 +87,6 @@ def run(
         text = json.dumps(stamped(report), indent=2, allow_nan=False)
         (tmp / "report.json").write_text(text + "\n")
     return report
-
-
-def write_candidates(folder: Path, elements: list[dict], paths: list[dict]) -> None:
-    """A fold's training rows, sorted: `S.ELEMENTS` and `S.PAPER_PATHS`."""
-    order = ["participant", "trial", "row", "element"]
-    pd.DataFrame(elements).sort_values(order).reset_index(drop=True).to_parquet(
-        folder / S.ELEMENTS, index=False
-    )
-    columns = ["participant", "trial", "path", "row", "element", "collision"]
-    pd.DataFrame(paths, columns=columns).sort_values([*order[:2], "path", "row"]).to_parquet(
-        folder / S.PAPER_PATHS, index=False
-    )
 
 
 def fit_selector(folder: str, mode: str, fold: int, groups, params: SelectParams) -> dict:

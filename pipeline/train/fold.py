@@ -15,6 +15,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from pipeline import schemas, tables
 from pipeline.core.modes import MODES, quirks
@@ -46,14 +47,27 @@ class Fit:
     validate: bool = True
 
 
-def fold_seed(seed: int, mode: str, fold: int) -> np.random.Generator:
-    """An independent, reproducible stream per (mode, fold)."""
-    return np.random.default_rng(np.random.SeedSequence([seed, list(MODES).index(mode), fold]))
+def fold_seed(seed: int, mode: str, fold: int, stream: tuple[int, ...] = ()) -> np.random.Generator:
+    """An independent, reproducible stream per (mode, fold), and per `stream` (a protocol's
+    own key, every entry >= 1, so that it never meets the train stage's folds)."""
+    if any(k < 1 for k in stream):
+        raise ValueError(f"a stream key is made of positive integers, got {stream}")
+    key = [seed, list(MODES).index(mode), fold, *stream]
+    return np.random.default_rng(np.random.SeedSequence(key))
 
 
-def fold_fits(seg_dir, mode: str, fold: int, participants, params: TrainParams) -> list[Fit]:
-    """Every fit of one fold, its examples read and its splits drawn."""
-    rng = fold_seed(params.seed, mode, fold)
+def fold_fits(
+    seg_dir,
+    mode: str,
+    fold: int,
+    participants,
+    params: TrainParams,
+    exclude: frozenset[tuple[str, int]] = frozenset(),
+    stream: tuple[int, ...] = (),
+) -> list[Fit]:
+    """Every fit of one fold, its examples read and its splits drawn; the demos in `exclude`
+    ((participant, trial)) left out of every learner's examples."""
+    rng = fold_seed(params.seed, mode, fold, stream)
     leaky = not quirks(mode).clean_validation
     keep = (
         _demos_of_blocks(seg_dir, mode, participants, params)
@@ -67,6 +81,9 @@ def fold_fits(seg_dir, mode: str, fold: int, participants, params: TrainParams) 
         df = tables.read(path, schema, filters=[("participant", "in", participants)]).to_pandas()
         if keep is not None:
             df = df.merge(keep, on=["participant", "trial"])
+        if exclude:
+            pairs = pd.MultiIndex.from_arrays([df["participant"], df["trial"].astype(int)])
+            df = df[~pairs.isin(list(exclude))]
         x = L.design(learner, df)
         if learner == "arm":
             targets = {f"arm_{a}": df[f"next_{a}"].to_numpy(dtype=float) for a in ("sh", "el")}
@@ -143,12 +160,14 @@ def train_fold(
     participants: list[str],
     params: TrainParams,
     validate: bool = True,
+    exclude: frozenset[tuple[str, int]] = frozenset(),
+    stream: tuple[int, ...] = (),
 ) -> dict:
     """Train every learner of one mode and fold in this process; save; return scores.
     `validate=False` skips scoring the validation rows where a learner has one split (a
     select stage's inner learners: nothing to choose, and their cards are not kept); the
-    models are the same."""
-    fits = fold_fits(seg_dir, mode, fold, participants, params)
+    models are the same. `exclude` and `stream` as `fold_fits`."""
+    fits = fold_fits(seg_dir, mode, fold, participants, params, exclude, stream)
     if not validate and params.mc_splits == 1:
         fits = [dataclasses.replace(f, validate=False) for f in fits]
     done = {fit: run_fit(fit) for fit in fits}

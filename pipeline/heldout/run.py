@@ -1,0 +1,170 @@
+"""The scene-held-out stage (`hlp heldout`): the learned planner on scenes nobody in its
+training did, against the people's own agreement on them (protocol.py).
+
+Per fold, on a process pool: the five learners by the train stage's recipe and the learned
+selector by the select stage's (its inner groups too), every one of them on the fold's
+training participants without any demo of the fold's held-out scenes; then the fold's test
+participants' demos of those scenes, planned and scored by the evaluation's own harness
+(`evaluate.planning.evaluate_fold`: the paper's rule, the learned selection, the line rule,
+random). Each test trial gets its ceiling from everyone else who did its scene.
+
+Outputs: <out>/models/<mode>/fold_<k>, <out>/selectors/<mode>/fold_<k>, <out>/trials.parquet
+(a row per test trial and method, its scene and ceiling), <out>/folds.json; the reports
+(`report.py`): reports/scene_heldout.json, .md, .csv (a DVC plot) and .png.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from pipeline import parallel
+from pipeline.atomic import atomic_dir, claims
+from pipeline.evaluate.planning import evaluate_fold, test_demos, unmirror
+from pipeline.heldout import protocol, report
+from pipeline.params import HeldoutParams, SelectParams, TrainParams
+from pipeline.select.candidates import group_candidates, write_candidates
+from pipeline.train import selector as S
+from pipeline.train.fold import train_fold
+
+STREAM = (1,)  # the protocol's random streams (train.fold.fold_seed), apart from train's
+
+
+def shared_choices(ingest_dir, seg_dir, mode: str) -> dict[str, dict[str, tuple]]:
+    """{shared scene: {participant: (trial, unmirrored choices)}} of every segmented demo of
+    the shared structured scenes (ingest's `shared_trial`, named by `trial_name`)."""
+    trials = pd.read_parquet(
+        Path(ingest_dir) / "trials.parquet",
+        columns=["participant", "trial", "block", "shared_trial", "trial_name"],
+    )
+    shared = trials[(trials["block"] == "structured") & trials["shared_trial"]]
+    names = {(r.participant, int(r.trial)): r.trial_name for r in shared.itertuples()}
+    people = sorted(set(shared["participant"]))
+    out: dict[str, dict[str, tuple]] = {}
+    for demo in test_demos(ingest_dir, seg_dir, mode, people):
+        name = names.get((demo.participant, demo.trial))
+        if name is not None:
+            choices = unmirror(demo.scene, demo.choices, demo.mirrored)
+            out.setdefault(name, {})[demo.participant] = (demo.trial, choices)
+    return out
+
+
+def held_demos(scenes: dict[str, dict[str, tuple]], fold: protocol.Fold) -> frozenset:
+    """(participant, trial) of everyone's demos of the fold's held-out scenes."""
+    return frozenset((p, trial) for s in fold.scenes for p, (trial, _) in scenes.get(s, {}).items())
+
+
+def _train(seg_dir, out, mode, fold, people, train: TrainParams, exclude) -> str:
+    train_fold(seg_dir, out, mode, fold, people, train, exclude=exclude, stream=STREAM)
+    return out
+
+
+def _evaluate(ingest_dir, seg_dir, out, mode, fold, people, only, seed) -> list[dict]:
+    return evaluate_fold(
+        ingest_dir, seg_dir, str(Path(out) / "models"), mode, fold, people,
+        selectors_dir=str(Path(out) / "selectors"), seed=seed, only=only,
+    )  # fmt: skip
+
+
+@claims("heldout", out="out_dir", inputs=("ingest_dir", "seg_dir"))
+def run(
+    params: HeldoutParams,
+    train: TrainParams,
+    select: SelectParams,
+    ingest_dir,
+    seg_dir,
+    out_dir,
+    reports_dir,
+    quiet: bool = False,
+) -> dict:
+    """Train, select, plan and score every fold; write the trials and the reports."""
+    mode, dirs = params.mode, (str(ingest_dir), str(seg_dir))
+    scenes = shared_choices(*dirs, mode)
+    people = sorted({p for s in scenes.values() for p in s})
+    folds = protocol.folds(people, sorted(scenes), params.folds, params.seed)
+    held = {f.index: held_demos(scenes, f) for f in folds}
+    training = {f.index: [p for p in people if p not in f.participants] for f in folds}
+    with atomic_dir(out_dir, "heldout") as tmp:
+        jobs = [
+            (dirs[1], str(tmp / "models"), mode, f.index, training[f.index], train, held[f.index])
+            for f in folds
+        ]
+        list(parallel.run_tasks(_train, jobs, workers=params.workers, desc="heldout learners",
+                                unit="fold", quiet=quiet))  # fmt: skip
+        groups = {
+            f.index: S.inner_groups(training[f.index], select.inner_groups, select.seed, f.index)
+            for f in folds
+        }
+        jobs = [
+            (
+                *dirs,
+                mode,
+                f.index,
+                g,
+                inner,
+                rest,
+                train,
+                select.inner_mc_splits,
+                held[f.index],
+                STREAM,
+            )
+            for f in folds
+            for g, inner, rest in S.held_out(groups[f.index])
+        ]
+        rows: dict[int, tuple[list, list]] = {}
+        for job, (elements, paths) in parallel.run_tasks(
+            group_candidates, jobs, workers=params.workers, desc="heldout selector rows",
+            unit="group", quiet=quiet,
+        ):  # fmt: skip
+            mine = rows.setdefault(job[3], ([], []))
+            mine[0].extend(elements)
+            mine[1].extend(paths)
+        for k, (elements, paths) in sorted(rows.items()):
+            folder = tmp / "selectors" / mode / f"fold_{k}"
+            folder.mkdir(parents=True)
+            write_candidates(folder, elements, paths)
+            S.save(folder, mode, k, groups[k], select)
+        jobs = [
+            (
+                *dirs,
+                str(tmp),
+                mode,
+                f.index,
+                list(f.participants),
+                frozenset(d for d in held[f.index] if d[0] in f.participants),
+                params.seed,
+            )
+            for f in folds
+        ]
+        planned = []
+        for _, part in parallel.run_tasks(
+            _evaluate, jobs, workers=params.workers, desc="heldout plans", unit="fold", quiet=quiet
+        ):
+            planned += part
+        trials = with_ceilings(pd.DataFrame(planned), scenes)
+        trials.to_parquet(tmp / "trials.parquet", index=False)
+        design = [
+            {"fold": f.index, "participants": list(f.participants), "scenes": list(f.scenes),
+             "training_participants": training[f.index], "held_out_demos": len(held[f.index])}
+            for f in folds
+        ]  # fmt: skip
+        (tmp / "folds.json").write_text(json.dumps(design, indent=1) + "\n")
+    result = report.build(trials, design, mode)
+    report.write(result, trials, Path(reports_dir))
+    return result
+
+
+def with_ceilings(trials: pd.DataFrame, scenes: dict[str, dict[str, tuple]]) -> pd.DataFrame:
+    """The planned trials with their scene's name and their ceiling (protocol.ceiling)."""
+    name = {(p, trial): s for s, ps in scenes.items() for p, (trial, _) in ps.items()}
+    ceilings = {}
+    for (p, trial), s in name.items():
+        c = protocol.ceiling(p, {q: choices for q, (_, choices) in scenes[s].items()})
+        ceilings[(p, trial)] = c or {}
+    keys = list(zip(trials["participant"], trials["trial"], strict=True))
+    out = trials.assign(scene=[name[k] for k in keys])
+    for column in ("loo_majority", "pairwise", "best_plan", "others"):
+        out[column] = [ceilings[k].get(column) for k in keys]
+    return out
