@@ -181,6 +181,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         workers=workers,
         quiet=args.quiet,
         selectors_dir=args.selectors,
+        heldout_json=args.heldout,
     )
     if args.rrd:
         from pipeline.evaluate.view import save_recording
@@ -441,6 +442,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="select output folder: Table I also with the learned selection",
     )
     p.add_argument("--rrd", default=None, help="write logs/evaluate.rrd (4 test trials)")
+    p.add_argument(
+        "--heldout", default=None,
+        help="the heldout stage's scene_heldout.json: its section in Table I and the baselines",
+    )  # fmt: skip
     p.add_argument("--params", default="params.yaml", help="params file")
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -17,7 +17,10 @@ REPORTS = ("robot.md", "robot.json", "robot_metrics.json", "robot_anytime.csv")
 
 def test_the_committed_report_is_rewritten_from_its_records(tmp_path):
     records = FULL / "runs.parquet"
-    assert main(["deploy", "--report-only", "--records", str(records), "--reports", str(tmp_path)]) == 0
+    assert (
+        main(["deploy", "--report-only", "--records", str(records), "--reports", str(tmp_path)])
+        == 0
+    )
     for name in REPORTS:
         assert (tmp_path / name).read_bytes() == (FULL / name).read_bytes(), name
 

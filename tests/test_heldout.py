@@ -9,34 +9,38 @@ import pandas as pd
 import pytest
 
 from pipeline.heldout import protocol
-from pipeline.train.fold import fold_fits
 from pipeline.params import HeldoutParams, SelectParams, TrainParams
+from pipeline.train.fold import fold_fits
 from tests.conftest import SMALL_TRAIN
 
-G, O = "gap", "object"
+GAP, OBJ = "gap", "object"
 
 
-def test_folds_partition_people_and_scenes_together():
+def test_folds_partition_people_and_scenes_together_a_scene_with_its_mirror():
     people = [f"sub_{k:02d}" for k in range(1, 25)]
-    scenes = [f"scene_{k}" for k in range(30)]
-    folds = protocol.folds(people, scenes, 5, seed=1)
+    key = ((("Long-1", 100, 50), ("Short", -60, 200)), (0, 175), (0, -250))
+    keys = {"right": key, "left": protocol.mirror_key(key), "alone": ((), (10, 175), (0, -250))}
+    keys |= {f"scene_{k}": ((("Short", k, 0),), (0, 175), (0, -250)) for k in range(1, 18)}
+    classes = protocol.scene_classes(keys)
+    assert ("left", "right") in classes and ("alone",) in classes and len(classes) == 19
+    folds = protocol.folds(people, classes, 5, seed=1)
     assert sorted(p for f in folds for p in f.participants) == people
-    assert sorted(s for f in folds for s in f.scenes) == sorted(scenes)
-    assert [len(f.scenes) for f in folds] == [6] * 5
-    assert protocol.folds(people, scenes, 5, seed=1) == folds  # seeded
-    assert protocol.folds(people, scenes, 5, seed=2) != folds
+    assert sorted(s for f in folds for s in f.scenes) == sorted(keys)
+    assert any({"left", "right"} <= set(f.scenes) for f in folds)  # held out together
+    assert protocol.folds(people, classes, 5, seed=1) == folds  # seeded
+    assert protocol.folds(people, classes, 5, seed=2) != folds
     with pytest.raises(ValueError, match="folds"):
-        protocol.folds(people[:3], scenes, 5, seed=1)
+        protocol.folds(people[:3], classes, 5, seed=1)
 
 
 def test_ceilings_on_a_known_scene():
-    a = ((G, 1), (O, 2))
-    b = ((G, 1), (O, 3))
-    c = ((O, 0), (O, 2))
+    a = ((GAP, 1), (OBJ, 2))
+    b = ((GAP, 1), (OBJ, 3))
+    c = ((OBJ, 0), (OBJ, 2))
     people = {"p": a, "q": a, "r": b, "s": c}
     assert protocol.agreement(a, a) == 1.0 and protocol.agreement(a, b) == 0.75
     assert protocol.agreement(a, c) == 0.5  # row 1: another decision; row 2: the same
-    assert protocol.majority([a, b, c]) == ((G, 1), (O, 2))
+    assert protocol.majority([a, b, c]) == ((GAP, 1), (OBJ, 2))
     r = protocol.ceiling("p", people)
     assert r["loo_majority"] == 1.0 and r["others"] == 3
     assert r["pairwise"] == pytest.approx((1.0 + 0.75 + 0.5) / 3)
@@ -76,7 +80,8 @@ def test_the_stage_leaks_neither_the_scene_nor_the_person(sample_ingest, sample_
         )
         trained = list(f["training_participants"])
         theirs = examples[examples["participant"].isin(trained)]
-        kept = theirs[~theirs.apply(lambda r: (r.participant, int(r.trial)) in held, axis=1)]
+        pairs = zip(theirs["participant"], theirs["trial"].astype(int), strict=True)
+        kept = theirs[[pair not in held for pair in pairs]]
         fits = fold_fits(sample_segment, "corrected", k, trained, train, held, (1,))
         assert len(next(x for x in fits if x.name == "gap").y) == len(kept)
         left_out += len(theirs) - len(kept)
@@ -89,3 +94,5 @@ def test_the_stage_leaks_neither_the_scene_nor_the_person(sample_ingest, sample_
     assert result["trials"] + result["trials_without_others"] == len(tested) > 0
     assert result["trials_without_others"] == int((~tested["others"].notna()).sum())
     assert (reports / "scene_heldout.md").read_text().startswith("# Scenes nobody in training")
+    for pair in result["mirror_pairs"]:  # a scene and its mirror image are held out together
+        assert any(set(pair) <= set(f["scenes"]) for f in folds)

@@ -21,6 +21,7 @@ from pipeline.atomic import atomic_file
 from pipeline.core.modes import quirks
 from pipeline.evaluate.generalisation import NAMES
 from pipeline.evaluate.planning import METHODS
+from pipeline.heldout import report as heldout_report
 from pipeline.provenance import footer, stamped
 
 Z95 = 1.96
@@ -72,6 +73,16 @@ def summary(df: pd.DataFrame, trials: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+STANDING = [
+    "Where each block stands: every block's result sits beside its trivial rule (the line "
+    "rule, `line`) and random. A human ceiling can be measured only where several people did "
+    "the same layout, which in this dataset is the 30 shared structured scenes (`majority`, "
+    "the pairwise reference above, and the scene-held-out section below). The practice and "
+    "unstructured blocks and the other structured layouts were each done by one person, so "
+    "no ceiling exists there, and no target can be set against one.",
+]
+
+
 def write(df: pd.DataFrame, trials: pd.DataFrame, report: dict, reports_dir: Path) -> None:
     """baselines.csv/.json/.md/.png."""
     table = summary(df, trials)
@@ -88,11 +99,11 @@ def write(df: pd.DataFrame, trials: pd.DataFrame, report: dict, reports_dir: Pat
         report = stamped({"human_pairwise_s_hlp": human, "rows": rows})
         tmp.write_text(json.dumps(report, indent=1) + "\n")
     with atomic_file(reports_dir / "baselines.md") as tmp:
-        tmp.write_text(markdown(table, human) + footer())
+        tmp.write_text(markdown(table, human, report.get("scene_heldout")) + footer())
     _plot(table, human, reports_dir / "baselines.png")
 
 
-def markdown(table: pd.DataFrame, human: float | None) -> str:
+def markdown(table: pd.DataFrame, human: float | None, heldout: dict | None = None) -> str:
     lines = [
         "# Selections against the strong baselines",
         "",
@@ -117,6 +128,9 @@ def markdown(table: pd.DataFrame, human: float | None) -> str:
             f"| {r.mode} | {r.block} | {r.method} | {r.trials} | {r.s_hlp:.3f} | "
             f"{r.lo:.3f}-{r.hi:.3f} | {r.exact:.3f} |"
         )
+    lines += ["", *STANDING]
+    if heldout:
+        lines += ["", *heldout_report.section(heldout)]
     return "\n".join(lines) + "\n"
 
 

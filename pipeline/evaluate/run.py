@@ -31,6 +31,7 @@ from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.evaluate.planning import METHODS, evaluate_fold
+from pipeline.heldout import report as heldout_report
 from pipeline.inputs import selected_modes
 from pipeline.provenance import footer, stamped
 from pipeline.train.splits import fold_participants, read_splits
@@ -200,10 +201,12 @@ def run(
     workers: int = 2,
     quiet: bool = False,
     selectors_dir=None,
+    heldout_json=None,
 ) -> dict:
     """Evaluate every (mode, fold); write the per-trial table, Table I and plots. With
     `selectors_dir` (the select stage's output), the modes it has selectors for are also
-    planned with the learned selection."""
+    planned with the learned selection; with `heldout_json` (the heldout stage's report),
+    Table I and the baselines carry its section."""
     splits, folds = read_splits(models_dir)
     table_modes = [m for m in modes if not quirks(m).general_layout]
     general = len(table_modes) < len(modes)
@@ -242,10 +245,12 @@ def run(
     trials = ingested.trials(ingest_dir).to_pandas()
     report: dict = {}
     calibrated: dict = {}
+    if heldout_json is not None:
+        report["scene_heldout"] = json.loads(Path(heldout_json).read_text())
     two_row = df[df["mode"].isin(table_modes)]
     paper_rule = two_row[two_row["method"] == "hlp"]
     if table_modes:
-        report = table1_report(paper_rule, trials, seg_dir, table_modes, folds)
+        report |= table1_report(paper_rule, trials, seg_dir, table_modes, folds)
         for mode in table_modes:
             mine = two_row[two_row["mode"] == mode]
             if (mine["method"] == "hlp_learned").any():
@@ -568,6 +573,8 @@ def table1_markdown(report: dict) -> str:
             f"- HLP ({m}, all test trials, this mode's E_n): s_HLP {a['s_hlp']:.3f}; "
             f"Cg accuracy without [1 1] trials {a['cg_accuracy_without_both_object_rows']:.3f}"
         )
+    if "scene_heldout" in report:
+        lines += ["", *heldout_report.section(report["scene_heldout"])]
     return "\n".join(lines) + "\n"
 
 

@@ -4,7 +4,10 @@ together, and the human ceiling of each test trial from everyone else who did it
 A fold k holds out a group of participants P_k and a group of the shared scenes S_k. Its
 learners and its selector (inner groups included) learn from the other participants, and
 from none of anyone's demos of a scene in S_k; it is tested on P_k's demos of S_k. So a test
-trial's scene and its person are both new to everything that planned it.
+trial's scene and its person are both new to everything that planned it. A scene and its
+mirror image are one scene here (`scene_classes`): 20 of the 30 shared scenes are mirror
+pairs (left_free_1 and right_free_1, ...), and the corrected mode mirrors a left-hander's
+scene, so a left-hander's left_free_1 is right_free_1 to the planner.
 
 The ceiling of a test trial (person p on scene s) is read from the other people who did s:
 - `loo_majority`: per row the others' most common decision, then their most common element
@@ -35,22 +38,36 @@ class Fold:
     scenes: tuple[str, ...]
 
 
-def folds(participants: list[str], scenes: list[str], k: int, seed: int) -> list[Fold]:
-    """k folds: the participants and the scenes each shuffled (seeded) into k groups, the
-    i-th group of each held out together."""
-    if not 2 <= k <= min(len(participants), len(scenes)):
+def mirror_key(key: tuple) -> tuple:
+    """The scene key (`evaluate.planning.scene_key`: obstacles (name, x, y), target, start,
+    mm) of the layout mirrored left to right."""
+    obstacles, target, start = key
+    flipped = tuple(sorted((name, -x, y) for name, x, y in obstacles))
+    return (flipped, (-target[0], target[1]), (-start[0], start[1]))
+
+
+def scene_classes(keys: dict[str, tuple]) -> list[tuple[str, ...]]:
+    """The scenes grouped with their mirror images ({name: scene key}), sorted."""
+    by_key = {k: name for name, k in keys.items()}
+    classes = {tuple(sorted({name, by_key.get(mirror_key(k), name)})) for name, k in keys.items()}
+    return sorted(classes)
+
+
+def folds(participants: list[str], classes: list[tuple[str, ...]], k: int, seed: int) -> list[Fold]:
+    """k folds: the participants and the scene classes (a scene and its mirror) each
+    shuffled (seeded) into k groups, the i-th group of each held out together."""
+    if not 2 <= k <= min(len(participants), len(classes)):
         raise ValueError(
-            f"{k} folds for {len(participants)} participants and {len(scenes)} scenes; "
-            f"expected 2 to {min(len(participants), len(scenes))}"
+            f"{k} folds for {len(participants)} participants and {len(classes)} scene classes;"
+            f" expected 2 to {min(len(participants), len(classes))}"
         )
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
     people = np.array(sorted(participants))[rng.permutation(len(participants))]
-    places = np.array(sorted(scenes))[rng.permutation(len(scenes))]
+    order = rng.permutation(len(classes))
+    places = [[classes[i] for i in part] for part in np.array_split(order, k)]
     return [
-        Fold(i, tuple(sorted(str(p) for p in ps)), tuple(sorted(str(s) for s in ss)))
-        for i, (ps, ss) in enumerate(
-            zip(np.array_split(people, k), np.array_split(places, k), strict=True)
-        )
+        Fold(i, tuple(sorted(str(p) for p in ps)), tuple(sorted(s for c in cs for s in c)))
+        for i, (ps, cs) in enumerate(zip(np.array_split(people, k), places, strict=True))
     ]
 
 

@@ -114,6 +114,38 @@ def build(trials: pd.DataFrame, design: list[dict], mode: str) -> dict:
     }
 
 
+def section(result: dict) -> list[str]:
+    """The protocol's headline as a section of another report (Table I, the baselines)."""
+    lines = [
+        "## Scenes nobody in training did",
+        "",
+        f"The scene-held-out protocol (reports/scene_heldout.md): {result['protocol']}. Mode "
+        f"`{result['mode']}`, {result['trials']} test trials on {result['scenes']} shared "
+        "scenes; 95% intervals over scenes.",
+        "",
+        "| | s_HLP | 95% interval |",
+        "|---|---|---|",
+    ]
+    for m, text in METHODS.items():
+        if m in result["methods"]:
+            r = result["methods"][m]
+            lines.append(f"| {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |")
+    for c, text in CEILING.items():
+        if c in result["ceiling"]:
+            r = result["ceiling"][c]
+            lines.append(
+                f"| ceiling: {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |"
+            )
+    g = result.get("gap_closed")
+    if g:
+        lines += [
+            "",
+            f"Of the gap between the line rule and the others' majority, the learned selection "
+            f"closes {g['pooled']:.2f} (95% interval {g['ci'][0]:.2f} to {g['ci'][1]:.2f}).",
+        ]
+    return [*lines, ""]
+
+
 def markdown(result: dict) -> str:
     """scene_heldout.md: the methods and the ceiling side by side, the gap closed."""
     g = result["gap_closed"]

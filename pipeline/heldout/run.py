@@ -32,9 +32,10 @@ from pipeline.train.fold import train_fold
 STREAM = (1,)  # the protocol's random streams (train.fold.fold_seed), apart from train's
 
 
-def shared_choices(ingest_dir, seg_dir, mode: str) -> dict[str, dict[str, tuple]]:
-    """{shared scene: {participant: (trial, unmirrored choices)}} of every segmented demo of
-    the shared structured scenes (ingest's `shared_trial`, named by `trial_name`)."""
+def shared_choices(ingest_dir, seg_dir, mode: str) -> tuple[dict, dict[str, tuple]]:
+    """({shared scene: {participant: (trial, unmirrored choices)}} of every segmented demo of
+    the shared structured scenes (ingest's `shared_trial`, named by `trial_name`), {shared
+    scene: its scene key})."""
     trials = pd.read_parquet(
         Path(ingest_dir) / "trials.parquet",
         columns=["participant", "trial", "block", "shared_trial", "trial_name"],
@@ -43,12 +44,14 @@ def shared_choices(ingest_dir, seg_dir, mode: str) -> dict[str, dict[str, tuple]
     names = {(r.participant, int(r.trial)): r.trial_name for r in shared.itertuples()}
     people = sorted(set(shared["participant"]))
     out: dict[str, dict[str, tuple]] = {}
+    keys: dict[str, tuple] = {}
     for demo in test_demos(ingest_dir, seg_dir, mode, people):
         name = names.get((demo.participant, demo.trial))
         if name is not None:
             choices = unmirror(demo.scene, demo.choices, demo.mirrored)
             out.setdefault(name, {})[demo.participant] = (demo.trial, choices)
-    return out
+            keys.setdefault(name, demo.scene_key)
+    return out, keys
 
 
 def held_demos(scenes: dict[str, dict[str, tuple]], fold: protocol.Fold) -> frozenset:
@@ -81,9 +84,10 @@ def run(
 ) -> dict:
     """Train, select, plan and score every fold; write the trials and the reports."""
     mode, dirs = params.mode, (str(ingest_dir), str(seg_dir))
-    scenes = shared_choices(*dirs, mode)
+    scenes, keys = shared_choices(*dirs, mode)
     people = sorted({p for s in scenes.values() for p in s})
-    folds = protocol.folds(people, sorted(scenes), params.folds, params.seed)
+    classes = protocol.scene_classes(keys)
+    folds = protocol.folds(people, classes, params.folds, params.seed)
     held = {f.index: held_demos(scenes, f) for f in folds}
     training = {f.index: [p for p in people if p not in f.participants] for f in folds}
     with atomic_dir(out_dir, "heldout") as tmp:
@@ -150,8 +154,9 @@ def run(
              "training_participants": training[f.index], "held_out_demos": len(held[f.index])}
             for f in folds
         ]  # fmt: skip
+        mirrors = [list(c) for c in classes if len(c) > 1]
         (tmp / "folds.json").write_text(json.dumps(design, indent=1) + "\n")
-    result = report.build(trials, design, mode)
+    result = report.build(trials, design, mode) | {"mirror_pairs": mirrors}
     report.write(result, trials, Path(reports_dir))
     return result
 
