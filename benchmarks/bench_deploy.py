@@ -3,7 +3,7 @@
 - HLP's init time (plan + IK of its keypoints) must stay flat as Generalisation II goes from 5
   to 9 objects: prints the median per count and the 9/5 ratio (target: about 1).
 - The physics throughput the optimiser stands on (rollout steps per second, 2 threads),
-  against the ~13,000 steps/s measured for this robot in sto-notes.md.
+  against the ~13,000 steps/s measured for this robot in docs/robot.md.
 - The sweep on Ray: the same optimisation runs with 1 and with 2 workers (one rollout thread
   each), runs per minute and their ratio (target: close to 2 on 2 cores).
 - The A/B of the settings that make runs cheaper, per method, and the budget's plateau are
@@ -31,7 +31,7 @@ from pipeline.deploy.tasks import Shared, Task, run_task
 from pipeline.params import OptimiserParams
 from pipeline.train.adapter import TrainedModels
 
-NOTES_STEPS_PER_S = 13_400  # sto-notes.md: Jaco + 7 boxes, mujoco.rollout, 2 threads
+NOTES_STEPS_PER_S = 13_400  # docs/robot.md: Jaco + 7 boxes, mujoco.rollout, 2 threads
 
 
 def init_times(models, q, scenes: int) -> None:

@@ -130,7 +130,7 @@ def _heldout(args: argparse.Namespace) -> int:
     gap = r["gap_closed"]
     print(
         f"heldout [{params.mode}]: {r['trials']} trials on {r['scenes']} scenes: {text}; "
-        + (f"gap closed {gap['pooled']:.2f}" if gap else "no gap"),
+        + (f"gap closed {gap:.2f}" if gap is not None else "no gap"),
         file=sys.stderr,
     )
     print(f"heldout: {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -1,7 +1,7 @@
 """Vocabulary of the HLP VR dataset: file names, bodies, columns and codes.
 
 Everything the readers and schemas need to know about the dataset's layout lives here
-(see `../shared/data/README.md` and `hlp-reference.md` §1). Frame: Unity, metres, x to the
+(see `../shared/data/README.md` and docs/algorithm.md §1). Frame: Unity, metres, x to the
 participant's right, y up, z away from the participant; rotations are Unity Euler angles in
 degrees; `time` is VR session time in seconds.
 """

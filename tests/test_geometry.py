@@ -1,4 +1,4 @@
-"""Geometry primitives (hlp-reference.md §3): hand-computed cases and the §11.5 lso vectors."""
+"""Geometry primitives (docs/algorithm.md §3): hand-computed cases and the §11.5 lso vectors."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def test_matlab_colon_is_symmetric_and_exact_at_the_ends():
     ],
 )
 def test_lso_synthetic_vectors(p_f, r_end, rects, theta, flip, expected):
-    """hlp-reference.md §11.5."""
+    """docs/algorithm.md §11.5."""
     assert g.lso((0, 0), p_f, 0.025, r_end, np.array(rects), theta, flip) == pytest.approx(
         expected, abs=1e-4
     )
@@ -129,7 +129,7 @@ def test_vectorised_colon_matches_the_scalar_definition():
 
 
 def _lso_reference(p_i, p_f, r_start, r_end, rects_c, theta, flip, lines=10):
-    """hlp-reference.md §3.7 written out step by step, one scan line and one point at a
+    """docs/algorithm.md §3.7 written out step by step, one scan line and one point at a
     time: the scalar definition the vectorised lso_batch must equal."""
     tx, ty = (np.cos(theta), np.sin(theta)) if flip else (np.sin(theta), np.cos(theta))
     step = (r_start + r_end) / lines

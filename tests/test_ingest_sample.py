@@ -39,7 +39,7 @@ def test_trial_metadata_from_results_and_participant_list(sample_ingest):
     t025 = by_key[("sub_01", 25)]
     assert t025["block"] == "structured" and t025["outcome"] == "Success"
     assert t025["shared_trial"] is False and t025["handedness"] == "right"
-    assert t025["n_samples"] == 665  # hlp-reference.md §11.1
+    assert t025["n_samples"] == 665  # docs/algorithm.md §11.1
     assert t025["t_first"] == pytest.approx(352.6778)
     assert (t025["start_x"], t025["start_z"]) == (0.0, -0.25)
     assert (t025["target_x"], t025["target_z"]) == (0.0, 0.175)

@@ -1,4 +1,4 @@
-"""hlp-reference.md §12: the whole-dataset regression counts, reference mode, exactly."""
+"""docs/algorithm.md §12: the whole-dataset regression counts, reference mode, exactly."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""hlp-reference.md §11: worked examples from real trials, matched to 1e-4."""
+"""docs/algorithm.md §11: worked examples from real trials, matched to 1e-4."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Arm quantities of hlp-reference.md §5.1 and §5.8: neck, link lengths, configuration
+"""Arm quantities of docs/algorithm.md §5.1 and §5.8: neck, link lengths, configuration
 angles and the planar forward kinematics of §8 step 4. Planar (x, y) = Unity (x, z), metres,
 radians."""
 

@@ -1,5 +1,5 @@
 """State-action training examples of each decision learner from one segmented
-demonstration (hlp-reference.md §6). Pure numpy."""
+demonstration (docs/algorithm.md §6). Pure numpy."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Planar geometry of the task space (hlp-reference.md §3), pure numpy.
+"""Planar geometry of the task space (docs/algorithm.md §3), pure numpy.
 
 The planning plane is Unity's (x, z); here its second coordinate is called y, as in the
 reference. Rectangles are float arrays of shape (..., 4) in one of two formats:

@@ -1,4 +1,4 @@
-"""The HLP similarity metric (hlp-reference.md §9) between a plan and a demonstration.
+"""The HLP similarity metric (docs/algorithm.md §9) between a plan and a demonstration.
 
 s_HLP = 1 / (2 N_R) * sum_n I(D_n) (I(D_n) + I(E_n)), N_R = 2 rows: D_n says whether the
 row's decision (gap or object) matches, E_n whether the element does. Values 0, .25, .5, .75, 1.

@@ -1,6 +1,6 @@
 """The modes of the pipeline, with every difference between them in one place.
 
-`reference` does what the authors' MATLAB code does, quirks included (hlp-reference.md §10);
+`reference` does what the authors' MATLAB code does, quirks included (docs/algorithm.md §10);
 `corrected` fixes the quirks that are plain bugs; `general` is the corrected mode in the
 generalised task-space model (`core.layout`: rows found from the objects, any layout, every
 block). See docs/decisions.md for each switch and what it changes.

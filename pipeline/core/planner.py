@@ -1,4 +1,4 @@
-"""The HLP planner (hlp-reference.md §8): scene + trained models in, high-level plan out.
+"""The HLP planner (docs/algorithm.md §8): scene + trained models in, high-level plan out.
 
 One planner for every mode: the lab's two rows (`rows.TwoRows`, the paper's features and the
 mode's quirks) and any layout of N rows (`rows.AnyLayout`, the generalised model). The paper

@@ -3,7 +3,7 @@ and the target, with each decision learner's features.
 
 Two scene models share it, so that one planner and one selection serve every mode:
 
-- `TwoRows`: the lab's layout (hlp-reference.md §4), two rows at fixed depths across the
+- `TwoRows`: the lab's layout (docs/algorithm.md §4), two rows at fixed depths across the
   table, the paper's features with the mode's quirks (`core.taskspace`);
 - `AnyLayout`: the generalised model, rows found from the objects along the start-target
   line, features in the reach frame (`core.layout`).

@@ -1,4 +1,4 @@
-"""Segmentation of one demonstration into the qualitative representation (hlp-reference.md
+"""Segmentation of one demonstration into the qualitative representation (docs/algorithm.md
 §5): go trajectory, gap flags, the per-row decision from the interaction log, object motion
 periods, rejection filters, keypoints with arm configurations, approach directions and
 displacements. Pure: arrays and small records in, a `Segmentation` out.
@@ -103,7 +103,7 @@ class Segmentation:
 
 def named_row(name: str) -> int:
     """The row (1 near, 2 far) the dataset's naming gives an obstacle: a "-1" suffix marks
-    the far one (hlp-reference.md §1.2)."""
+    the far one (docs/algorithm.md §1.2)."""
     return 2 if name.endswith("-1") else 1
 
 

@@ -1,4 +1,4 @@
-"""The qualitative task-space model (hlp-reference.md §1.3, §4, §6): rows, gaps, walls and
+"""The qualitative task-space model (docs/algorithm.md §1.3, §4, §6): rows, gaps, walls and
 the features of each decision learner, pure numpy.
 
 Coordinates: planar (x, y) = Unity (x, z) in metres; angles in radians.

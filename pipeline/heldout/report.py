@@ -70,7 +70,7 @@ def build(trials: pd.DataFrame, design: list[dict], mode: str) -> dict:
     }
     if not len(wide):
         return {**base, "scenes": 0, "methods": {}, "ceiling": {}, "gap_closed": None,
-                "scenes_without_headroom": 0, "per_scene": []}  # fmt: skip
+                "gap_closed_ci": None, "scenes_without_headroom": 0, "per_scene": []}  # fmt: skip
     columns = [*[m for m in METHODS if m in wide], *CEILING]
     sums, counts, names = _by_scene(wide[["scene", *columns]])
     means = sums.sum(axis=0) / counts.sum()
@@ -88,10 +88,10 @@ def build(trials: pd.DataFrame, design: list[dict], mode: str) -> dict:
         closed = (boot[:, at["hlp_learned"]] - boot[:, at["line"]]) / np.where(
             heads > 1e-9, heads, np.nan
         )
-        gap = {
-            "pooled": float((means[at["hlp_learned"]] - means[at["line"]]) / head),
-            "ci": [float(x) for x in np.nanquantile(closed, [0.025, 0.975])],
-        }
+        gap = (
+            float((means[at["hlp_learned"]] - means[at["line"]]) / head),
+            [float(x) for x in np.nanquantile(closed, [0.025, 0.975])],
+        )
     per_scene = []
     for i, s in enumerate(names):
         m = sums[i] / counts[i]
@@ -108,7 +108,8 @@ def build(trials: pd.DataFrame, design: list[dict], mode: str) -> dict:
         "scenes": len(names),
         "methods": {m: entry(m) for m in METHODS if m in at},
         "ceiling": {c: entry(c) for c in CEILING},
-        "gap_closed": gap,
+        "gap_closed": None if gap is None else gap[0],
+        "gap_closed_ci": None if gap is None else gap[1],
         "scenes_without_headroom": sum(r["gap_closed"] is None for r in per_scene),
         "per_scene": per_scene,
     }
@@ -136,19 +137,19 @@ def section(result: dict) -> list[str]:
             lines.append(
                 f"| ceiling: {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |"
             )
-    g = result.get("gap_closed")
-    if g:
+    g, ci = result.get("gap_closed"), result.get("gap_closed_ci")
+    if g is not None:
         lines += [
             "",
             f"Of the gap between the line rule and the others' majority, the learned selection "
-            f"closes {g['pooled']:.2f} (95% interval {g['ci'][0]:.2f} to {g['ci'][1]:.2f}).",
+            f"closes {g:.2f} (95% interval {ci[0]:.2f} to {ci[1]:.2f}).",
         ]
     return [*lines, ""]
 
 
 def markdown(result: dict) -> str:
     """scene_heldout.md: the methods and the ceiling side by side, the gap closed."""
-    g = result["gap_closed"]
+    g, ci = result["gap_closed"], result["gap_closed_ci"]
     lines = [
         "# Scenes nobody in training did: the planner against the people",
         "",
@@ -168,11 +169,11 @@ def markdown(result: dict) -> str:
     for c, text in CEILING.items():
         r = result["ceiling"][c]
         lines.append(f"| ceiling: {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |")
-    if g:
+    if g is not None:
         lines += [
             "",
-            f"The gap closed, (learned - line) / (majority - line): **{g['pooled']:.2f}** "
-            f"(95% interval {g['ci'][0]:.2f} to {g['ci'][1]:.2f}); "
+            f"The gap closed, (learned - line) / (majority - line): **{g:.2f}** "
+            f"(95% interval {ci[0]:.2f} to {ci[1]:.2f}); "
             f"{result['scenes_without_headroom']} of {result['scenes']} scenes have no gap "
             "(the line rule's plan scores as well as the others' majority there).",
         ]

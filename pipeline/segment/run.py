@@ -160,7 +160,7 @@ def layout_report(t: dict[str, pa.Table]) -> dict:
 
 
 def mode_report(t: dict[str, pa.Table]) -> dict:
-    """Counts of one mode, comparable with hlp-reference.md §12."""
+    """Counts of one mode, comparable with docs/algorithm.md §12."""
     demos = t["demos"]
     seg = demos.filter(pc.equal(demos["status"], "segmented"))
     rejected = demos.filter(pc.equal(demos["status"], "rejected"))

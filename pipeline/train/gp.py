@@ -1,4 +1,4 @@
-"""Ra's Gaussian-process regressor (hlp-reference.md §7.4): MATLAB fitrgp's defaults,
+"""Ra's Gaussian-process regressor (docs/algorithm.md §7.4): MATLAB fitrgp's defaults,
 approximately, and fast enough to fit ten per fold in seconds."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The five decision learners (hlp-reference.md §7) and their training recipe.
+"""The five decision learners (docs/algorithm.md §7) and their training recipe.
 
 Cg, Co, Cc: Gaussian-kernel SVMs on standardised features (MATLAB KernelScale 0.25, Box 1,
 i.e. `SVC(kernel="rbf", gamma=16, C=1)` after a `StandardScaler`), balanced by oversampling,

@@ -1,4 +1,4 @@
-"""Cross-participant splits (hlp-reference.md §7.1), as data: participant -> role per fold.
+"""Cross-participant splits (docs/algorithm.md §7.1), as data: participant -> role per fold.
 
 `paper`: `n_folds` random draws of `n_train` of the participants (without replacement within a
 draw, distinct draws); the test set is the rest, so test sets may overlap across folds, as
