@@ -309,8 +309,9 @@ stages:
     - reports/learning_curve.png:
         cache: false
   evaluate:
-    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --selectors selectors --out data/evaluated --reports reports --rrd logs/evaluate.rrd
+    cmd: hlp evaluate --ingest data/ingested --segmented data/segmented --models models --selectors selectors --out data/evaluated --reports reports --rrd logs/evaluate.rrd --heldout reports/scene_heldout.json
     deps:
+    - reports/scene_heldout.json
     - selectors
     - data/ingested/trials.parquet
     - data/segmented/reference
@@ -332,6 +333,8 @@ stages:
     - pipeline/evaluate/planning.py
     - pipeline/evaluate/run.py
     - pipeline/evaluate/view.py
+    - pipeline/heldout/__init__.py
+    - pipeline/heldout/report.py
     - pipeline/ingested.py
     - pipeline/inputs.py
     - pipeline/parallel.py

@@ -54,22 +54,7 @@ FEATURE_SETS = {
         "last",
     ),
     "all": FEATURES,
-    # Everything but what tells left from right (the signed offset and the angles, which
-    # mirroring the scene changes): what a person does on one side, they do on the other.
-    "symmetric": tuple(f for f in FEATURES if f not in ("offset", "theta_start", "theta_target")),
 }
-
-
-def mirrored(elements: pd.DataFrame) -> pd.DataFrame:
-    """The element rows as the same scenes mirrored left to right would give them: the
-    signed offset negated and each angle a from the table's x axis turned to pi - a (in
-    (-pi, pi]); the learners' scores kept (an approximation: they are not symmetric)."""
-    out = elements.copy()
-    out["offset"] = -out["offset"]
-    for c in ("theta_start", "theta_target"):
-        a = out[c].to_numpy(float)
-        out[c] = np.where(a >= 0, np.pi - a, -np.pi - a)
-    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,13 +66,11 @@ class Option:
     family: str  # ridge | boosted
     alpha: float = 0.0  # ridge penalty
     candidates: str = "paper"  # paper (the paper's candidates) | all (every combination)
-    augment: bool = False  # also learn from the rows' mirror images (`mirrored`)
 
     @property
     def name(self) -> str:
         setting = f"(alpha={self.alpha:g})" if self.family == "ridge" else ""
-        extra = ", mirror-augmented" if self.augment else ""
-        return f"{self.family}{setting} on {self.features}, {self.candidates} paths{extra}"
+        return f"{self.family}{setting} on {self.features}, {self.candidates} paths"
 
     @property
     def wide(self) -> bool:
@@ -115,26 +98,18 @@ class Option:
 
 
 def options(alphas) -> list[Option]:
-    """Every recipe the stage chooses among, simplest first (ties keep the first): the
-    learners' and every feature on both kinds of paths; for every combination, also the
-    symmetric features and every feature learnt with its mirror images."""
+    """Every recipe the stage chooses among, simplest first (ties keep the first)."""
     out = []
     for candidates in ("paper", "all"):
-        for f in ("learners", "all"):
+        for f in FEATURE_SETS:
             out += [Option(f, "ridge", float(a), candidates) for a in alphas]
             out.append(Option(f, "boosted", candidates=candidates))
-    for f, augment in (("symmetric", False), ("all", True)):
-        out += [Option(f, "ridge", float(a), "all", augment) for a in alphas]
-        out.append(Option(f, "boosted", candidates="all", augment=augment))
     return out
 
 
 def option_of(card: dict) -> Option:
     c = card["choice"]
-    return Option(
-        c["features"], c["family"], float(c.get("alpha", 0.0)), c["candidates"],
-        bool(c.get("augment", False)),
-    )  # fmt: skip
+    return Option(c["features"], c["family"], float(c.get("alpha", 0.0)), c["candidates"])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -250,8 +225,6 @@ def fit(elements: pd.DataFrame, option: Option):
     """The option's model fitted on element rows (the paper's candidates' elements only,
     if it chooses among them)."""
     rows = elements if option.wide else elements[elements["paper"]]
-    if option.augment:
-        rows = pd.concat([rows, mirrored(rows)], ignore_index=True)
     m = option.model()
     m.fit(rows[option.columns()].to_numpy(float), rows["agreement"].to_numpy(float))
     return m
@@ -356,7 +329,6 @@ def save(folder: Path, mode: str, fold: int, groups, params: SelectParams) -> di
             "family": option.family,
             **({"alpha": option.alpha} if option.family == "ridge" else {}),
             "candidates": option.candidates,
-            "augment": option.augment,
             "columns": option.columns(),
         },
         "inner_groups": groups,
