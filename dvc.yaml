@@ -509,6 +509,28 @@ stages:
     - pipeline/train/splits.py
     outs:
     - data/lerobot
+  results:
+    cmd: hlp results --root . --out docs/results.md
+    deps:
+    - data/ingested/report.json
+    - data/segmented/report.json
+    - reports/table1.json
+    - reports/baselines.json
+    - reports/generalisation.json
+    - reports/scene_heldout.json
+    - reports/learning_curve.json
+    - reports/calibration_corrected.json
+    - reports/full/robot.json
+    - pipeline/__init__.py
+    - pipeline/atomic.py
+    - pipeline/cli.py
+    - pipeline/dataset.py
+    - pipeline/errors.py
+    - pipeline/params.py
+    - pipeline/results.py
+    outs:
+    - docs/results.md:
+        cache: false
 plots:
 - learning_curve:
     template: scatter

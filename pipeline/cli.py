@@ -137,6 +137,14 @@ def _heldout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _results(args: argparse.Namespace) -> int:
+    from pipeline import results
+
+    path = results.write(args.root, args.out)
+    print(f"results: {path} written from the reports under {args.root}", file=sys.stderr)
+    return 0
+
+
 def _curve(args: argparse.Namespace) -> int:
     from pipeline.select.curve import run
 
@@ -411,6 +419,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_heldout)
+
+    p = sub.add_parser("results", help="docs/results.md from the committed reports")
+    p.add_argument("--root", default=".", help="the repository holding reports/ and data/")
+    p.add_argument("--out", default="docs/results.md", help="where the page goes")
+    p.set_defaults(func=_results)
 
     p = sub.add_parser("curve", help="s_HLP on unseen participants against training size")
     p.add_argument("--ingest", default="data/ingested", help="ingest output folder")

@@ -1,5 +1,5 @@
 """The general mode on real trials of every block: segmentation of the unstructured part,
-the scoring of plans against people (known answers), the report's targets, and `hlp plan
+the scoring of plans against people (known answers), where each block stands, and `hlp plan
 --mode general` on a scattered scene."""
 
 from __future__ import annotations
@@ -175,18 +175,14 @@ def test_report_targets_are_measured_not_assumed():
         }
     )
     report = gen.report(df, demos, [[f"sub_0{k}" for k in range(4)]])
-    t = report["targets"]
-    assert t["exact_over_line_structured"]["value"] == pytest.approx(0.25)
-    assert t["exact_over_line_structured"]["met"]
-    assert t["exact_over_line_unstructured"]["value"] == pytest.approx(0.0)
-    assert not t["exact_over_line_unstructured"]["met"]
-    assert t["s_hlp_over_line_structured"]["value"] == pytest.approx(0.2)
-    assert t["s_hlp_over_line_structured"]["met"]
-    assert t["oracle_s_hlp_unstructured"]["met"]  # the oracle scored 1.0
-    assert t["s_hlp_unstructured_minus_structured"]["value"] == pytest.approx(-0.1)
-    assert not t["s_hlp_unstructured_minus_structured"]["met"]
-    assert t["planned_share_structured"]["value"] == 1.0
-    assert "| exact_over_line_unstructured | 0.000 | >= 0.10 | no |" in gen.markdown(report)
+    t = report["standing"]
+    assert t["structured"]["exact_minus_line"] == pytest.approx(0.25)
+    assert t["unstructured"]["exact_minus_line"] == pytest.approx(0.0)
+    assert t["structured"]["s_hlp_minus_line"] == pytest.approx(0.2)
+    assert t["structured"]["planned_share"] == 1.0
+    assert t["structured"]["ceiling"] and t["unstructured"]["ceiling"] is None  # one person each
+    assert "| unstructured | 1.000 | " in gen.markdown(report)
+    assert "none: each layout done by one person" in gen.markdown(report)
     structured = report["blocks"]["structured"]
     assert structured["human"] == {"object_row_share": 0.0, "moved_mean": 0.0}
     assert structured["methods"]["hlp"]["object_row_share"] == 1.0

@@ -1,7 +1,7 @@
 """Calibration to a new person from k of their own demos: a per-person bias on obstacles.
 
 People differ most in how often they move an obstacle rather than go through a gap
-(issue 12: 0.30 to 0.84 of rows). The learned selector scores each candidate path; a
+(the test participants: 0.30 to 0.84 of rows). The learned selector scores each candidate path; a
 calibrated selector adds `bias * (obstacles the path moves)` to those scores, with the bias
 that best reproduces the person's k calibration demos (the mean s_HLP of its choices on
 them; none if no bias does better, otherwise the middle of the run of equally good biases

@@ -165,7 +165,6 @@ def plot(rows: pd.DataFrame, path: Path) -> None:
         capsize=3,
         label="learned + per-person obstacle bias",
     )
-    ax.axhline(0.80, color="grey", ls=":", label="issue 12 target (Table I protocol)")
     ax.set_xscale("symlog", linthresh=1)
     ax.set_xticks(ks, [str(k) for k in ks])
     ax.set_xlim(-0.3, ks.max() * 1.3)

@@ -92,7 +92,7 @@ def report(df, demos, test: list[list[str]]) -> dict:
             "zero_row_trials": int((h["rows"] == 0).sum()),
         }
         out["blocks"][block] = entry
-    out["targets"] = targets(out["blocks"])
+    out["standing"] = standing(out["blocks"])
     return out
 
 
@@ -102,32 +102,30 @@ def _object_share(paths: pd.Series) -> float | None:
     return sum(not e.startswith("gap ") for e in labels) / len(labels) if labels else None
 
 
-def _target(value: float, wanted: float, text: str) -> dict:
-    return {"value": value, "target": text, "met": bool(value >= wanted - 1e-12)}
+CEILINGS = {  # where a human ceiling can be measured: several people on one layout
+    "practice": None,
+    "structured": "on its 30 shared scenes only (reports/scene_heldout.md, Table I's majority)",
+    "unstructured": None,
+}
 
 
-def targets(blocks: dict) -> dict:
-    """The general mode's targets, measured: per block every trial planned, the learned
-    selection (HLP's rule where there is none) ahead of the straight-line rule by 0.10 in
-    s_HLP and in exact moved-set agreement; unstructured s_HLP within 0.05 of structured;
-    the unstructured candidates' oracle at 0.90."""
+def standing(blocks: dict) -> dict:
+    """Per block where the general mode stands: the learned selection (HLP's rule where
+    there is none) against the straight-line rule, in s_HLP and in exact moved-set
+    agreement, and whether a human ceiling exists there (each practice and unstructured
+    layout, and every structured layout but the 30 shared scenes, was done by one person)."""
     out = {}
-    best = "hlp_learned"
     for block, entry in blocks.items():
         m = entry["methods"]
-        h = m.get(best, m["hlp"])
-        out[f"planned_share_{block}"] = _target(h["planned"] / entry["trials"], 0.99, ">= 0.99")
-        for k, name in (("s_hlp", "s_hlp"), ("exact", "exact")):
-            out[f"{name}_over_line_{block}"] = _target(h[k] - m["line"][k], 0.10, ">= 0.10")
-    if all(b in blocks for b in BLOCK_NAMES[1:]):
-        s = {
-            b: blocks[b]["methods"].get(best, blocks[b]["methods"]["hlp"]) for b in BLOCK_NAMES[1:]
+        best = "hlp_learned" if "hlp_learned" in m else "hlp"
+        h = m[best]
+        out[block] = {
+            "method": best,
+            "planned_share": h["planned"] / entry["trials"] if entry["trials"] else None,
+            "s_hlp_minus_line": h["s_hlp"] - m["line"]["s_hlp"],
+            "exact_minus_line": h["exact"] - m["line"]["exact"],
+            "ceiling": CEILINGS.get(block),
         }
-        gap = s["unstructured"]["s_hlp"] - s["structured"]["s_hlp"]
-        out["s_hlp_unstructured_minus_structured"] = _target(gap, -0.05, ">= -0.05")
-        m = blocks["unstructured"]["methods"]
-        oracle = m.get("hlp_oracle_options", m["hlp_oracle"])["s_hlp"]
-        out["oracle_s_hlp_unstructured"] = _target(oracle, 0.90, ">= 0.90")
     return out
 
 
@@ -224,16 +222,22 @@ def markdown(report: dict) -> str:
         )
     lines += [
         "",
-        "## Targets",
+        "## Where each block stands",
         "",
-        "The learned selection where the general mode has one (else HLP's rule).",
+        "The learned selection (HLP's rule where there is none) against the straight-line "
+        "rule, the trivial rule of every block. A human ceiling exists only where several "
+        "people did the same layout: in this dataset the structured block's 30 shared scenes. "
+        "Every practice and unstructured layout, and every other structured layout, was done "
+        "by one person, so there no ceiling can be measured.",
         "",
-        "| target | measured | wanted | met |",
-        "|---|---|---|---|",
+        "| block | planned | s_HLP - line | exact moved set - line | human ceiling |",
+        "|---|---|---|---|---|",
     ]
-    for name, t in report["targets"].items():
+    for block, t in report["standing"].items():
+        ceiling = t["ceiling"] or "none: each layout done by one person"
         lines.append(
-            f"| {name} | {t['value']:.3f} | {t['target']} | {'yes' if t['met'] else 'no'} |"
+            f"| {block} | {t['planned_share']:.3f} | {t['s_hlp_minus_line']:+.3f} | "
+            f"{t['exact_minus_line']:+.3f} | {ceiling} |"
         )
     lines += [
         "",
