@@ -1,4 +1,4 @@
-"""Benchmark: the robot evaluator's speed targets.
+"""Benchmark: the robot evaluator's speed.
 
 - HLP's init time (plan + IK of its keypoints) must stay flat as Generalisation II goes from 5
   to 9 objects: prints the median per count and the 9/5 ratio (target: about 1).

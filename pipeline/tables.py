@@ -23,8 +23,8 @@ def read(path: str | Path, schema: pa.Schema, filters=None, columns=None) -> pa.
     except (pa.ArrowInvalid, OSError, KeyError) as exc:
         _refuse_missing(path, columns)
         raise HlpError(f"{path}: not a readable Parquet file ({exc})") from None
-    wanted = schema if columns is None else pa.schema([schema.field(c) for c in columns])
-    schemas.validate(table, wanted, str(path))
+    expected = schema if columns is None else pa.schema([schema.field(c) for c in columns])
+    schemas.validate(table, expected, str(path))
     return table
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.params import MODES, IngestParams
+from tests.helpers import SMALL_TRAIN
 
 REPO = Path(__file__).resolve().parents[1]
 DATASET_DIR = Path(os.environ.get("HLP_DATASET", REPO.parent / "shared" / "data"))
@@ -91,20 +92,6 @@ def full_ingest(full_zip, tmp_path_factory) -> Path:
     return out
 
 
-def load_demo(ingest_dir: Path, participant: str, trial: int, mirror: bool = False):
-    """The segment stage's input of one demo, built from an ingest output."""
-    import pyarrow.compute as pc
-
-    from pipeline.demos import demo_trials, participant_demos
-
-    demos = demo_trials(ingest_dir)
-    rows = demos.filter(
-        pc.and_(pc.equal(demos["participant"], participant), pc.equal(demos["trial"], trial))
-    ).to_pylist()
-    (demo,) = participant_demos(ingest_dir, participant, rows, mirror)
-    return demo
-
-
 @pytest.fixture(scope="session")
 def unstructured_zip() -> Path:
     return _need(DATASET_DIR / "hlp-vr-unstructured-part.zip")
@@ -145,16 +132,6 @@ def full_segment(full_ingest, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("full_segment") / "segmented"
     run(SegmentParams(workers=2), full_ingest, out, quiet=True)
     return out
-
-
-SMALL_TRAIN = dict(
-    train_participants=4,
-    folds=2,
-    mc_splits=2,
-    path_max_rows={"reference": 3000, "corrected": 3000, "general": 3000},
-    gp_active_set=200,
-    workers=2,
-)
 
 
 @pytest.fixture(scope="session")

@@ -48,3 +48,38 @@ def test_no_citation_points_outside_the_repository():
         if o in p.read_text()
     ]
     assert not offenders, offenders
+
+
+SHIPPED = [
+    REPO / "README.md",
+    *(REPO / "docs").glob("*.md"),
+    *(REPO / "reports").rglob("*.md"),
+    *(REPO / "pipeline").rglob("*.py"),
+]
+PROCESS = re.compile(
+    r"\bissues?\b|\btickets?\b|\b(?:this|a|the|earlier|previous|next) session\b"
+    r"|targets? (?:met|missed|is missed|are missed)|\bwanted\b"
+    r"|\b\d[\d.,]*[ -]?(?:s|ms|min|minutes?|h|hours?|points?)[ -]target\b"
+    r"|\(target:? *[<>=\d]|\btarget [<>=]|ratio [\d.]+ to the",
+    re.IGNORECASE,
+)
+
+
+def test_shipped_text_speaks_of_the_product():
+    """No report, doc or code names an issue, a ticket or a goal it was built to meet (the
+    reach target, the object, is a word of the product and stays)."""
+    found = []
+    for path in SHIPPED:
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            if PROCESS.search(line):
+                found.append(f"{path.relative_to(REPO)}:{n}: {line.strip()[:90]}")
+    assert not found, found
+
+
+def test_no_test_imports_another_test_module():
+    offenders = []
+    for path in (REPO / "tests").glob("test_*.py"):
+        for name in re.findall(r"^\s*(?:from|import) (tests\.\w+)", path.read_text(), re.M):
+            if name != "tests.helpers":
+                offenders.append(f"{path.name}: {name}")
+    assert not offenders, offenders

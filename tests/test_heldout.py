@@ -11,7 +11,7 @@ import pytest
 from pipeline.heldout import protocol
 from pipeline.params import HeldoutParams, SelectParams, TrainParams
 from pipeline.train.fold import fold_fits
-from tests.conftest import SMALL_TRAIN
+from tests.helpers import SMALL_TRAIN
 
 GAP, OBJ = "gap", "object"
 

@@ -7,9 +7,6 @@ from collections import Counter
 
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-import pytest
-
-pytestmark = pytest.mark.slow
 
 
 def test_full_archive_counts(full_ingest):

@@ -188,7 +188,6 @@ def test_lerobot_dataset_loads_it_and_every_value_round_trips(exported, tmp_path
     assert loaded["len"] == 53736
 
 
-@pytest.mark.slow
 def test_the_full_archive_exports_and_loads(full_ingest, tmp_path):
     out = tmp_path / "dataset"
     summary = lerobot.export(full_ingest, out)

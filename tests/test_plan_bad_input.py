@@ -12,17 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pipeline.cli import main
-
-GOOD = {
-    "obstacles": [
-        {"name": "Med", "x": 0.2025, "z": -0.105, "width": 0.10, "depth": 0.05},
-        {"name": "Long", "x": -0.15, "z": -0.105, "width": 0.15, "depth": 0.05},
-        {"name": "Long-1", "x": -0.0575, "z": 0.055, "width": 0.15, "depth": 0.05},
-    ],
-    "target": {"x": 0.0, "z": 0.175},
-    "start": {"x": 0.0, "z": -0.25},
-    "rows": [-0.105, 0.055],
-}
+from tests.helpers import GOOD_SCENE as GOOD
 
 
 @pytest.fixture(scope="module")

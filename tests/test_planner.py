@@ -6,10 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.core import arm, metric
+from pipeline.core import metric
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
-from pipeline.core.planner import new_location, plan
+from pipeline.core.planner import new_location
+from tests.helpers import RuleModels
+from tests.helpers import plan_two_rows as _plan
 
 CORRECTED = quirks("corrected")
 MIRROR = {
@@ -24,46 +26,12 @@ MIRROR = {
 }
 
 
-class RuleModels:
-    """Mirror-symmetric stand-ins: the widest gaps, no object accepted (the forced object
-    candidate of each row is the one farthest from the start), the shortest clear path."""
-
-    def gaps(self, f):
-        size = f[:, 2]
-        return (size > 0.15).astype(int), size
-
-    def objects(self, f):
-        return np.zeros(len(f), int), f[:, 0]
-
-    def paths(self, f):
-        score = -f[:, 0] - 10 * f[:, 2]
-        return (score == score.max()).astype(int), score
-
-    def direction(self, free, hand_dir, target_dir):
-        return "FL" if hand_dir in ("FL", "LL", "BL") else "FR"
-
-    def arm(self, config, dist, direction):
-        return np.asarray(config) + np.array([0.01, -0.01])
-
-
 def _scene(xs1, xs2, widths=(0.05, 0.10, 0.15), mirror=False, row_y=None):
     sign = -1.0 if mirror else 1.0
     obstacles = [[sign * x, -0.105, w, 0.05] for x, w in zip(xs1, widths, strict=True)]
     obstacles += [[sign * x, 0.055, w, 0.05] for x, w in zip(xs2, widths, strict=True)]
     names = [f"o{k}" for k in range(len(obstacles))]
     return ts.planning_scene(obstacles, names, (0.0, 0.175), (0.0, -0.25), row_y=row_y)
-
-
-def _plan(scene, models=None, q=CORRECTED, **options):
-    lengths = arm.ArmLengths(0.185, 0.238)
-    joints = {
-        "neck": np.array([0.0, -0.567]),
-        "shoulder": np.array([0.138, -0.567]),
-        "elbow": np.array([0.094, -0.438]),
-        "hand": scene.start,
-    }
-    config = arm.configuration(joints["hand"], joints["elbow"], joints["shoulder"], joints["neck"])
-    return plan(scene, models or RuleModels(), lengths, config, joints, q, **options)
 
 
 def test_plan_has_one_element_per_row_and_ends_at_the_target():

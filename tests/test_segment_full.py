@@ -9,8 +9,6 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 
-pytestmark = pytest.mark.slow
-
 PER_PARTICIPANT = {
     "sub_06": 84, "sub_08": 84, "sub_01": 83, "sub_07": 83, "sub_26": 83, "sub_11": 82,
     "sub_02": 81, "sub_04": 80, "sub_09": 80, "sub_13": 80, "sub_16": 79, "sub_23": 79,

@@ -10,7 +10,7 @@ from pipeline.core import examples as ex
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.segmentation import segment_trial
-from tests.conftest import load_demo
+from tests.helpers import load_demo
 
 REF = quirks("reference")
 TOL = 1e-4
@@ -318,7 +318,6 @@ def test_t011_gap_then_object(sample_ingest):
     close(demo.final_positions["FailOnTouchObstacleMed-1"], [0.0979, 0.0431])
 
 
-@pytest.mark.slow
 def test_t033_shows_the_transposed_path_label(full_ingest):
     """§11.3 (T033 is not in the sample): [1 0], bug Q19 and its fix."""
     demo = load_demo(full_ingest, "sub_01", 33)

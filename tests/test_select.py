@@ -16,8 +16,8 @@ from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.params import SelectParams, TrainParams
 from pipeline.train import selector as S
-from tests.conftest import SMALL_TRAIN
-from tests.test_plan_bad_input import GOOD
+from tests.helpers import GOOD_SCENE as GOOD
+from tests.helpers import SMALL_TRAIN
 
 
 class _Linear:
@@ -86,7 +86,8 @@ def test_row_features_known_answer():
 
 def test_a_learned_selection_plans_each_rows_best_element():
     """A selector that prefers the straight-line rule's element plans the line rule."""
-    from tests.test_planner import RuleModels, _plan
+    from tests.helpers import RuleModels
+    from tests.helpers import plan_two_rows as _plan
 
     scene = _two_row_scene()
     p = _plan(scene, RuleModels(), selector=_Linear("line"))
@@ -102,7 +103,8 @@ def test_a_learned_selection_plans_each_rows_best_element():
 def test_one_prepared_scene_serves_both_selections():
     """A plan from a shared `prepare` equals the plan made alone, for the paper's rule and
     a learned selection; one prepared with other settings is refused."""
-    from tests.test_planner import RuleModels, _plan
+    from tests.helpers import RuleModels
+    from tests.helpers import plan_two_rows as _plan
 
     scene = _two_row_scene()
     models, q = RuleModels(), quirks("corrected")
