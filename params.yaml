@@ -96,6 +96,16 @@ curve:
   seed: 1
   workers: 2
 
+evaluate:
+  workers: 2
+  # Test trials drawn in logs/evaluate.rrd.
+  rerun_trials: 4
+  # Calibration to a new person (reports/calibration_*): k of their own demos, each
+  # person's demos shuffled this many times.
+  calibration_ks: [0, 1, 2, 5, 10, 20, 40]
+  calibration_draws: 5
+  calibration_seed: 1
+
 deploy:
   # generalisation_1 (Table II) and generalisation_2_{5,7,9} (Table III)
   conditions:

@@ -22,6 +22,7 @@ from pipeline.params import (
     CurveParams,
     DataParams,
     DeployParams,
+    EvaluateParams,
     HeldoutParams,
     IngestParams,
     SegmentParams,
@@ -177,7 +178,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from pipeline.evaluate.run import run
 
     modes = read(SegmentParams, args.params).modes
-    workers = read(TrainParams, args.params, _workers(args)).workers
+    params = read(EvaluateParams, args.params, _workers(args))
     t0 = time.perf_counter()
     report = run(
         args.ingest,
@@ -186,7 +187,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.out,
         args.reports,
         modes,
-        workers=workers,
+        params,
         quiet=args.quiet,
         selectors_dir=args.selectors,
         heldout_json=args.heldout,
@@ -194,7 +195,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.rrd:
         from pipeline.evaluate.view import save_recording
 
-        save_recording(args.rrd, args.ingest, args.segmented, args.models, modes[0], 4)
+        save_recording(
+            args.rrd, args.ingest, args.segmented, args.models, modes[0], params.rerun_trials
+        )
     for mode, r in report.get("modes", {}).items():
         for name, t in (("", r["table1"]), (" learned selection", r.get("learned_selection"))):
             if t:

@@ -23,9 +23,9 @@ from pydantic import (
     StrictStr,
     ValidationError,
     field_validator,
+    model_validator,
 )
 
-from pipeline.dataset import BLOCK_NAMES
 from pipeline.errors import ParamsError
 
 _TRIAL_REF = re.compile(r"^sub_\d{2}/T\d{3}$")
@@ -43,11 +43,59 @@ PaperMode = Literal["reference", "corrected"]
 Block = Literal["practice", "structured", "unstructured"]
 
 
-class _Section(BaseModel):
-    """A params.yaml section: frozen, unknown keys refused."""
+DEFAULTS = Path(__file__).resolve().parents[1] / "params.yaml"  # the one source of defaults
+
+
+def _defaults_at(path: tuple[str, ...]) -> dict[str, Any]:
+    """The values under `path` (section, then nested keys) of the repository's params.yaml:
+    every setting's default is written there, and only there."""
+    try:
+        stat = DEFAULTS.stat()
+    except OSError:
+        raise ParamsError(
+            f"the defaults file {DEFAULTS} is missing: every setting's default lives there"
+        ) from None
+    values: Any = _load_file(DEFAULTS, stat.st_mtime_ns, stat.st_size)
+    for key in path:
+        values = (values or {}).get(key) or {}
+    return dict(values)
+
+
+def _merged(defaults: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
+    """`given` over `defaults`, nested mappings merged key by key."""
+    out = dict(defaults)
+    for key, value in given.items():
+        base = out.get(key)
+        out[key] = (
+            _merged(base, value) if isinstance(base, dict) and isinstance(value, dict) else value
+        )
+    return out
+
+
+class _Defaulted(BaseModel):
+    """A frozen model, unknown keys refused, whose missing keys take their values from the
+    repository's params.yaml at `defaults_at` (params.py holds only types and ranges)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
+    defaults_at: ClassVar[tuple[str, ...]] = ()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill(cls, values: Any) -> Any:
+        if not isinstance(values, dict) or not cls.defaults_at:
+            return values
+        return _merged(_defaults_at(cls.defaults_at), values)
+
+
+class _Section(_Defaulted):
+    """A params.yaml section."""
+
     section: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.section:
+            cls.defaults_at = (cls.section,)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None, source: str = "params"):
@@ -94,15 +142,10 @@ class IngestParams(_Section):
     """
 
     section: ClassVar[str] = "ingest"
-    workers: Workers = 2
-    rerun_trials: tuple[TrialRef, ...] = (
-        "sub_01/T025",
-        "sub_01/T012",
-        "sub_02/T011",
-        "sub_03/T004",
-    )
-    mcap_compression: Literal["zstd", ""] = "zstd"
-    mcap_zstd_level: Annotated[StrictInt, Field(ge=1, le=22)] = 1
+    workers: Workers
+    rerun_trials: tuple[TrialRef, ...]
+    mcap_compression: Literal["zstd", ""]
+    mcap_zstd_level: Annotated[StrictInt, Field(ge=1, le=22)]
 
 
 class SegmentParams(_Section):
@@ -117,10 +160,10 @@ class SegmentParams(_Section):
     """
 
     section: ClassVar[str] = "segment"
-    modes: Annotated[tuple[Mode, ...], Field(min_length=1)] = MODES
-    workers: Workers = 2
-    rerun_demos: tuple[TrialRef, ...] = ("sub_01/T025", "sub_01/T012", "sub_01/T011", "sub_02/T020")
-    rerun_mode: Mode = "reference"
+    modes: Annotated[tuple[Mode, ...], Field(min_length=1)]
+    workers: Workers
+    rerun_demos: tuple[TrialRef, ...]
+    rerun_mode: Mode
 
     @field_validator("rerun_mode")
     @classmethod
@@ -157,18 +200,18 @@ class TrainParams(_Section):
     """
 
     section: ClassVar[str] = "train"
-    protocol: Literal["paper", "groupkfold"] = "paper"
-    folds: Count = 5
-    train_participants: Count = 19
-    seed: NonNegative = 1
-    mc_splits: Count = 5
-    path_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]] = {}
-    arm_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]] = {}
-    general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)] = BLOCK_NAMES
-    gp_active_set: Count = 1000
-    workers: Workers = 2
-    backend: Literal["process", "ray"] = "process"
-    ray_address: StrictStr | None = None
+    protocol: Literal["paper", "groupkfold"]
+    folds: Count
+    train_participants: Count
+    seed: NonNegative
+    mc_splits: Count
+    path_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]]
+    arm_max_rows: dict[Mode, Annotated[StrictInt, Field(ge=100)]]
+    general_blocks: Annotated[tuple[Block, ...], Field(min_length=1)]
+    gp_active_set: Count
+    workers: Workers
+    backend: Literal["process", "ray"]
+    ray_address: StrictStr | None
 
 
 class SelectParams(_Section):
@@ -188,14 +231,32 @@ class SelectParams(_Section):
     """
 
     section: ClassVar[str] = "select"
-    modes: Annotated[tuple[Mode, ...], Field(min_length=1)] = ("corrected", "general")
-    inner_groups: Annotated[StrictInt, Field(ge=2, le=50)] = 3
-    inner_mc_splits: Count = 1
+    modes: Annotated[tuple[Mode, ...], Field(min_length=1)]
+    inner_groups: Annotated[StrictInt, Field(ge=2, le=50)]
+    inner_mc_splits: Count
     alphas: Annotated[
         tuple[Annotated[StrictFloat | StrictInt, Field(gt=0)], ...], Field(min_length=1)
-    ] = (1.0, 100.0)
-    seed: NonNegative = 1
-    workers: Workers = 2
+    ]
+    seed: NonNegative
+    workers: Workers
+
+
+class EvaluateParams(_Section):
+    """Section `evaluate` of params.yaml.
+
+    Attributes:
+        workers: worker processes ((mode, fold) jobs in parallel).
+        rerun_trials: test trials drawn in logs/evaluate.rrd.
+        calibration_ks: calibration demos per person (0 first: the selection as it is).
+        calibration_draws: shuffles of each person's demos; calibration_seed: their seed.
+    """
+
+    section: ClassVar[str] = "evaluate"
+    workers: Workers
+    rerun_trials: Count
+    calibration_ks: Annotated[tuple[NonNegative, ...], Field(min_length=1)]
+    calibration_draws: Count
+    calibration_seed: NonNegative
 
 
 class HeldoutParams(_Section):
@@ -210,10 +271,10 @@ class HeldoutParams(_Section):
     """
 
     section: ClassVar[str] = "heldout"
-    mode: PaperMode = "corrected"
-    folds: Annotated[StrictInt, Field(ge=2, le=30)] = 5
-    seed: NonNegative = 1
-    workers: Workers = 2
+    mode: PaperMode
+    folds: Annotated[StrictInt, Field(ge=2, le=30)]
+    seed: NonNegative
+    workers: Workers
 
 
 class CurveParams(_Section):
@@ -231,21 +292,14 @@ class CurveParams(_Section):
     """
 
     section: ClassVar[str] = "curve"
-    mode: PaperMode = "corrected"
-    sizes: Annotated[tuple[Annotated[StrictInt, Field(ge=3)], ...], Field(min_length=1)] = (
-        3,
-        6,
-        9,
-        12,
-        15,
-        19,
-    )
-    draws: Count = 2
-    seed: NonNegative = 1
-    workers: Workers = 2
+    mode: PaperMode
+    sizes: Annotated[tuple[Annotated[StrictInt, Field(ge=3)], ...], Field(min_length=1)]
+    draws: Count
+    seed: NonNegative
+    workers: Workers
 
 
-class OptimiserParams(BaseModel):
+class OptimiserParams(_Defaulted):
     """The trajectory optimiser's settings (`deploy.optimiser`), one typed object from
     params.yaml to `deploy.sto.optimise` and the results cache's key.
 
@@ -261,14 +315,14 @@ class OptimiserParams(BaseModel):
         wall_cap: a far safety cap [s] on one run's wall clock, never the budget.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
-    samples: Count = 30
-    iterations: Count = 40
-    patience: Count = 15
-    budget_steps: Count = 8_000_000
-    noise: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.3
-    update: Literal["greedy", "softmax"] = "greedy"
-    wall_cap: Annotated[StrictFloat, Field(gt=0)] = 1800.0
+    defaults_at: ClassVar[tuple[str, ...]] = ("deploy", "optimiser")
+    samples: Count
+    iterations: Count
+    patience: Count
+    budget_steps: Count
+    noise: Annotated[StrictFloat, Field(gt=0, le=1)]
+    update: Literal["greedy", "softmax"]
+    wall_cap: Annotated[StrictFloat, Field(gt=0)]
 
 
 class DeployParams(_Section):
@@ -295,20 +349,20 @@ class DeployParams(_Section):
     section: ClassVar[str] = "deploy"
     conditions: Annotated[
         tuple[Literal[CONDITIONS], ...], Field(min_length=1)  # type: ignore[valid-type]
-    ] = CONDITIONS
-    scenes: Annotated[StrictInt, Field(ge=1, le=100_000)] = 3
-    seeds: Annotated[StrictInt, Field(ge=1, le=1000)] = 1
-    seed: NonNegative = 7
-    mode: PaperMode = "corrected"
-    fold: NonNegative = 0
-    methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)] = METHODS  # type: ignore[valid-type]
-    optimiser: OptimiserParams = OptimiserParams()
-    speed_fraction: Annotated[StrictFloat, Field(gt=0, le=1)] = 0.5
-    workers: Annotated[StrictInt, Field(ge=0, le=4096)] = 2
-    threads: Annotated[StrictInt, Field(ge=1, le=64)] = 1
-    ray_address: StrictStr | None = None
-    rerun_scenes: NonNegative = 2
-    power_scenes: NonNegative = 20
+    ]
+    scenes: Annotated[StrictInt, Field(ge=1, le=100_000)]
+    seeds: Annotated[StrictInt, Field(ge=1, le=1000)]
+    seed: NonNegative
+    mode: PaperMode
+    fold: NonNegative
+    methods: Annotated[tuple[Literal[METHODS], ...], Field(min_length=1)]  # type: ignore[valid-type]
+    optimiser: OptimiserParams
+    speed_fraction: Annotated[StrictFloat, Field(gt=0, le=1)]
+    workers: Annotated[StrictInt, Field(ge=0, le=4096)]
+    threads: Annotated[StrictInt, Field(ge=1, le=64)]
+    ray_address: StrictStr | None
+    rerun_scenes: NonNegative
+    power_scenes: NonNegative
 
 
 class DataParams(_Section):
@@ -322,14 +376,16 @@ class DataParams(_Section):
 
     section: ClassVar[str] = "data"
     source: StrictStr | Annotated[tuple[StrictStr, ...], Field(min_length=1)]
-    root: StrictStr = "../shared/data"
+    root: StrictStr
 
     @property
     def sources(self) -> list[str]:
         return [self.source] if isinstance(self.source, str) else list(self.source)
 
 
-SECTIONS = ("data", "ingest", "segment", "train", "select", "heldout", "curve", "deploy")
+SECTIONS = (
+    "data", "ingest", "segment", "train", "select", "heldout", "curve", "evaluate", "deploy",
+)  # fmt: skip
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

@@ -63,6 +63,6 @@ def test_the_curve_scores_the_same_trials_for_every_k():
     by_k = rows.groupby("k")["s_hlp"].mean()
     assert by_k[0] == 0.5  # a is always missed, b always matched
     assert by_k[20] == 1.0 and by_k[5] == 1.0
-    rep = E.report(df, rows, "corrected")
+    rep = E.report(df, rows, "corrected", ks=(0, 1, 5, 20), draws=3)
     assert rep["participants"] == 2 and rep["participants_left_out"] == 0
     assert rep["s_hlp_mean"][0] == 0.5

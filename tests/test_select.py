@@ -14,7 +14,7 @@ from pipeline.core import planner, selection
 from pipeline.core import rows as rw
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
-from pipeline.params import SelectParams, TrainParams
+from pipeline.params import EvaluateParams, SelectParams, TrainParams
 from pipeline.train import selector as S
 from tests.helpers import GOOD_SCENE as GOOD
 from tests.helpers import SMALL_TRAIN
@@ -213,6 +213,7 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
         evaluated,
         tmp_path / "reports",
         ("reference", "corrected"),
+        EvaluateParams(),
         quiet=True,
         selectors_dir=out,
     )

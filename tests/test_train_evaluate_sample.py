@@ -10,6 +10,7 @@ import pytest
 from pipeline import rerun_io, schemas
 from pipeline.cli import main
 from pipeline.evaluate.run import run as evaluate
+from pipeline.params import EvaluateParams
 from pipeline.train.learners import MODELS
 from pipeline.train.run import TABLES
 from pipeline.train.splits import fold_participants
@@ -38,7 +39,7 @@ def test_evaluate_writes_table1(sample_ingest, sample_segment, sample_models, tm
         tmp_path / "evaluated",
         tmp_path / "reports",
         ("reference", "corrected"),
-        workers=2,
+        EvaluateParams(workers=2),
         quiet=True,
     )
     table = pq.read_table(tmp_path / "evaluated" / "trials.parquet")

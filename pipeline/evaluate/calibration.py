@@ -1,11 +1,12 @@
 """Calibration to a new person from k of their own demos (`pipeline/core/calibration.py`),
 reported apart from Table I because it uses the test person's demos.
 
-Protocol, per fold of the learned selection's mode and per test participant, `DRAWS` times:
-shuffle the person's segmented demos; the demos after the first max(KS) are scored; the
-first k calibrate (fit the person's obstacle bias); s_HLP of the calibrated learned
-selection on the scored demos, for every k in KS (the same scored demos for every k, so
-k = 0, the learned selection as it is, is the baseline of the same trials).
+Protocol (params `evaluate`: `calibration_ks`, `calibration_draws`, `calibration_seed`), per
+fold of the learned selection's mode and per test participant, `draws` times: shuffle the
+person's segmented demos; the demos after the first max(ks) are scored; the first k
+calibrate (fit the person's obstacle bias); s_HLP of the calibrated learned selection on the
+scored demos, for every k in ks (the same scored demos for every k, so k = 0, the learned
+selection as it is, is the baseline of the same trials).
 """
 
 from __future__ import annotations
@@ -18,10 +19,6 @@ import pandas as pd
 
 from pipeline.core import calibration as C
 from pipeline.evaluate.planning import element_agreements
-
-KS = (0, 1, 2, 5, 10, 20, 40)  # calibration demos per person
-DRAWS = 5  # shuffles of each person's demos
-SEED = 1
 
 
 def candidate_rows(fold: int, demo, result, selector) -> list[dict]:
@@ -58,7 +55,7 @@ def _arrays(df: pd.DataFrame):
     )
 
 
-def curve(cands: pd.DataFrame, ks=KS, draws: int = DRAWS, seed: int = SEED) -> pd.DataFrame:
+def curve(cands: pd.DataFrame, ks, draws: int, seed: int) -> pd.DataFrame:
     """Rows (fold, participant, draw, k, bias, s_hlp, scored) of the protocol above; a
     person with no more than max(ks) demos is left out (and counted by `report`)."""
     rows = []
@@ -89,7 +86,7 @@ def curve(cands: pd.DataFrame, ks=KS, draws: int = DRAWS, seed: int = SEED) -> p
     return pd.DataFrame(rows)
 
 
-def report(cands: pd.DataFrame, rows: pd.DataFrame, mode: str, ks=KS) -> dict:
+def report(cands: pd.DataFrame, rows: pd.DataFrame, mode: str, ks, draws: int) -> dict:
     """s_HLP against k: the mean over each fold's participants and draws, then the mean
     and standard deviation over folds (None where nobody was scored)."""
     if rows.empty:  # nobody has more than max(ks) demos (the sample data)
@@ -106,10 +103,10 @@ def report(cands: pd.DataFrame, rows: pd.DataFrame, mode: str, ks=KS) -> dict:
         "mode": mode,
         "selection": "learned, plus a per-person obstacle bias fitted on k of their demos",
         "ks": [int(k) for k in ks],
-        "draws": DRAWS,
+        "draws": draws,
         "participants": people,
         "participants_left_out": people - kept,
-        "scored_trials_per_draw": int(rows[rows["k"] == 0]["scored"].sum() / DRAWS),
+        "scored_trials_per_draw": int(rows[rows["k"] == 0]["scored"].sum() / draws),
         "s_hlp_mean": clean(per_fold.mean(axis=1)),
         "s_hlp_std": clean(per_fold.std(axis=1, ddof=1)),
         "bias_mean": clean(bias),
@@ -143,7 +140,7 @@ def markdown(rep: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(rows: pd.DataFrame, path: Path) -> None:
+def plot(rows: pd.DataFrame, path: Path, ks) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -151,7 +148,7 @@ def plot(rows: pd.DataFrame, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     if rows.empty:
-        ax.text(0.5, 0.5, f"no test participant has more than {max(KS)} demos", ha="center")
+        ax.text(0.5, 0.5, f"no test participant has more than {max(ks)} demos", ha="center")
         fig.savefig(path, dpi=120, format="png")
         plt.close(fig)
         return

@@ -33,6 +33,7 @@ from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.evaluate.planning import METHODS, evaluate_fold
 from pipeline.heldout import report as heldout_report
 from pipeline.inputs import selected_modes
+from pipeline.params import EvaluateParams
 from pipeline.provenance import footer, stamped
 from pipeline.train.splits import fold_participants, read_splits
 
@@ -198,7 +199,7 @@ def run(
     out_dir,
     reports_dir,
     modes,
-    workers: int = 2,
+    params: EvaluateParams,
     quiet: bool = False,
     selectors_dir=None,
     heldout_json=None,
@@ -223,7 +224,7 @@ def run(
     rows: list[dict] = []
     cands: dict[str, list[dict]] = {}  # the calibration's, per two-row mode with selectors
     for job, (fold_rows, fold_cands) in parallel.run_tasks(
-        _evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
+        _evaluate_fold, jobs, workers=params.workers, desc="evaluate", unit="fold", quiet=quiet
     ):
         rows += fold_rows
         if fold_cands:
@@ -255,7 +256,7 @@ def run(
             mine = two_row[two_row["mode"] == mode]
             if (mine["method"] == "hlp_learned").any():
                 report["modes"][mode] |= learned_report(mine, trials, mode, folds)
-                calibrated[mode] = _calibration(cands.get(mode, []), mode)
+                calibrated[mode] = _calibration(cands.get(mode, []), mode, params)
     if general:
         demos = tables.read(Path(seg_dir) / "general" / "demos.parquet", schemas.LAYOUT_DEMOS)
         report["generalisation"] = generalisation.report(
@@ -293,11 +294,12 @@ def _evaluate_fold(
     return rows, cands
 
 
-def _calibration(cands: list[dict], mode: str):
+def _calibration(cands: list[dict], mode: str, params: EvaluateParams):
     """(report, rows) of the calibration to a new person (`calibration.py`)."""
     cands = pd.DataFrame(cands)
-    rows = calibration.curve(cands)
-    return calibration.report(cands, rows, mode), rows
+    ks, draws = params.calibration_ks, params.calibration_draws
+    rows = calibration.curve(cands, ks, draws, params.calibration_seed)
+    return calibration.report(cands, rows, mode, ks, draws), rows
 
 
 def _write_calibration(rep: dict, rows: pd.DataFrame, reports_dir: Path, mode: str) -> None:
@@ -311,7 +313,7 @@ def _write_calibration(rep: dict, rows: pd.DataFrame, reports_dir: Path, mode: s
         curve = rows.groupby("k")["s_hlp"].mean() if len(rows) else pd.Series(name="s_hlp")
         curve.round(6).rename_axis("k").reset_index().to_csv(tmp, index=False)
     with atomic_file(reports_dir / f"calibration_{mode}.png") as tmp:
-        calibration.plot(rows, tmp)
+        calibration.plot(rows, tmp, rep["ks"])
 
 
 def learned_report(mine: pd.DataFrame, trials: pd.DataFrame, mode: str, folds: int) -> dict:
