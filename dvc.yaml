@@ -355,6 +355,7 @@ stages:
     - pipeline/train/store.py
     params:
     - segment.modes
+    - evaluate
     outs:
     - data/evaluated
     - logs/evaluate.rrd
