@@ -97,21 +97,20 @@ stages:
     - pipeline/dataset.py
     - pipeline/display.py
     - pipeline/errors.py
+    - pipeline/learning/__init__.py
+    - pipeline/learning/fold.py
+    - pipeline/learning/gp.py
+    - pipeline/learning/learners.py
+    - pipeline/learning/sampling.py
     - pipeline/parallel.py
     - pipeline/params.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/splits.py
+    - pipeline/store.py
     - pipeline/tables.py
-    - pipeline/train/__init__.py
-    - pipeline/train/fold.py
-    - pipeline/train/gp.py
-    - pipeline/train/learners.py
-    - pipeline/train/run.py
-    - pipeline/train/sampling.py
-    - pipeline/train/splits.py
-    - pipeline/train/store.py
-    - pipeline/train/view.py
+    - pipeline/train
     params:
     - train
     - segment.modes
@@ -148,27 +147,21 @@ stages:
     - pipeline/dataset.py
     - pipeline/demos.py
     - pipeline/errors.py
-    - pipeline/evaluate/__init__.py
-    - pipeline/evaluate/planning.py
     - pipeline/ingested.py
+    - pipeline/learning
+    - pipeline/models.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/plan/__init__.py
+    - pipeline/plan/candidates.py
+    - pipeline/plan/harness.py
     - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
-    - pipeline/select/__init__.py
-    - pipeline/select/candidates.py
-    - pipeline/select/run.py
+    - pipeline/select
+    - pipeline/splits.py
+    - pipeline/store.py
     - pipeline/tables.py
-    - pipeline/train/__init__.py
-    - pipeline/train/adapter.py
-    - pipeline/train/fold.py
-    - pipeline/train/gp.py
-    - pipeline/train/learners.py
-    - pipeline/train/sampling.py
-    - pipeline/train/selector.py
-    - pipeline/train/splits.py
-    - pipeline/train/store.py
     params:
     - select
     - train
@@ -202,26 +195,21 @@ stages:
     - pipeline/dataset.py
     - pipeline/demos.py
     - pipeline/errors.py
-    - pipeline/evaluate/__init__.py
-    - pipeline/evaluate/planning.py
     - pipeline/heldout
     - pipeline/ingested.py
+    - pipeline/learning
+    - pipeline/models.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/plan/__init__.py
+    - pipeline/plan/candidates.py
+    - pipeline/plan/harness.py
+    - pipeline/plan/heldout.py
     - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
-    - pipeline/select/__init__.py
-    - pipeline/select/candidates.py
+    - pipeline/store.py
     - pipeline/tables.py
-    - pipeline/train/__init__.py
-    - pipeline/train/adapter.py
-    - pipeline/train/fold.py
-    - pipeline/train/gp.py
-    - pipeline/train/learners.py
-    - pipeline/train/sampling.py
-    - pipeline/train/selector.py
-    - pipeline/train/store.py
     params:
     - heldout
     - select
@@ -272,30 +260,24 @@ stages:
     - pipeline/core/segmentation.py
     - pipeline/core/selection.py
     - pipeline/core/taskspace.py
+    - pipeline/curve
     - pipeline/dataset.py
     - pipeline/demos.py
     - pipeline/errors.py
-    - pipeline/evaluate/__init__.py
-    - pipeline/evaluate/planning.py
     - pipeline/ingested.py
+    - pipeline/learning
+    - pipeline/models.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/plan/__init__.py
+    - pipeline/plan/candidates.py
+    - pipeline/plan/harness.py
     - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
-    - pipeline/select/__init__.py
-    - pipeline/select/candidates.py
-    - pipeline/select/curve.py
+    - pipeline/splits.py
+    - pipeline/store.py
     - pipeline/tables.py
-    - pipeline/train/__init__.py
-    - pipeline/train/adapter.py
-    - pipeline/train/fold.py
-    - pipeline/train/gp.py
-    - pipeline/train/learners.py
-    - pipeline/train/sampling.py
-    - pipeline/train/selector.py
-    - pipeline/train/splits.py
-    - pipeline/train/store.py
     params:
     - curve
     - select
@@ -326,33 +308,28 @@ stages:
     - pipeline/demos.py
     - pipeline/display.py
     - pipeline/errors.py
-    - pipeline/evaluate/__init__.py
-    - pipeline/evaluate/baselines.py
-    - pipeline/evaluate/calibration.py
-    - pipeline/evaluate/generalisation.py
-    - pipeline/evaluate/planning.py
-    - pipeline/evaluate/run.py
-    - pipeline/evaluate/view.py
-    - pipeline/heldout/__init__.py
-    - pipeline/heldout/report.py
+    - pipeline/evaluate
     - pipeline/ingested.py
     - pipeline/inputs.py
+    - pipeline/learning/__init__.py
+    - pipeline/learning/gp.py
+    - pipeline/learning/learners.py
+    - pipeline/learning/sampling.py
+    - pipeline/learning/selector.py
+    - pipeline/models.py
     - pipeline/parallel.py
     - pipeline/params.py
+    - pipeline/plan/__init__.py
+    - pipeline/plan/harness.py
+    - pipeline/plan/heldout.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/segmented.py
+    - pipeline/splits.py
+    - pipeline/store.py
     - pipeline/tables.py
     - pipeline/timings.py
-    - pipeline/train/__init__.py
-    - pipeline/train/adapter.py
-    - pipeline/train/gp.py
-    - pipeline/train/learners.py
-    - pipeline/train/sampling.py
-    - pipeline/train/selector.py
-    - pipeline/train/splits.py
-    - pipeline/train/store.py
     params:
     - segment.modes
     - evaluate
@@ -447,18 +424,18 @@ stages:
     - pipeline/deploy
     - pipeline/display.py
     - pipeline/errors.py
+    - pipeline/learning/__init__.py
+    - pipeline/learning/gp.py
+    - pipeline/learning/learners.py
+    - pipeline/learning/sampling.py
+    - pipeline/models.py
     - pipeline/parallel.py
     - pipeline/params.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/store.py
     - pipeline/timings.py
-    - pipeline/train/__init__.py
-    - pipeline/train/adapter.py
-    - pipeline/train/gp.py
-    - pipeline/train/learners.py
-    - pipeline/train/sampling.py
-    - pipeline/train/store.py
     params:
     - deploy
     outs:
@@ -505,9 +482,8 @@ stages:
     - pipeline/parallel.py
     - pipeline/params.py
     - pipeline/schemas.py
+    - pipeline/splits.py
     - pipeline/tables.py
-    - pipeline/train/__init__.py
-    - pipeline/train/splits.py
     outs:
     - data/lerobot
   results:
@@ -525,7 +501,6 @@ stages:
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
-    - pipeline/dataset.py
     - pipeline/errors.py
     - pipeline/params.py
     - pipeline/results.py

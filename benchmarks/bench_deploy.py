@@ -28,8 +28,8 @@ from pipeline.core.modes import quirks
 from pipeline.deploy import cache, init, sto
 from pipeline.deploy.scenes import make_scene
 from pipeline.deploy.tasks import Shared, Task, run_task
+from pipeline.models import TrainedModels
 from pipeline.params import OptimiserParams
-from pipeline.train.adapter import TrainedModels
 
 NOTES_STEPS_PER_S = 13_400  # docs/robot.md: Jaco + 7 boxes, mujoco.rollout, 2 threads
 

@@ -24,13 +24,13 @@ import time
 from pathlib import Path
 
 from pipeline import parallel
-from pipeline.evaluate.planning import evaluate_fold, planned_candidates
+from pipeline.learning import learners as L
+from pipeline.learning import selector as S
+from pipeline.learning.fold import fold_fits, run_fit, train_fold
+from pipeline.models import TrainedModels
 from pipeline.params import CurveParams, SegmentParams, SelectParams, TrainParams, read
-from pipeline.train import learners as L
-from pipeline.train import selector as S
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.fold import fold_fits, run_fit, train_fold
-from pipeline.train.splits import fold_participants, read_splits
+from pipeline.plan.harness import evaluate_fold, planned_candidates
+from pipeline.splits import fold_participants, read_splits
 
 INGEST, SEGMENTED, MODELS = "data/ingested", "data/segmented", "models"
 

@@ -28,8 +28,8 @@ from pipeline.core import arm
 from pipeline.core import layout as lay
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.selector import FILE, LearnedSelector
+from pipeline.learning.selector import FILE, LearnedSelector
+from pipeline.models import TrainedModels
 
 TARGET_MS = 10.0
 FIRST_TARGET_MS = 20.0

@@ -25,8 +25,8 @@ from pipeline.core import arm
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.selector import LearnedSelector
+from pipeline.learning.selector import LearnedSelector
+from pipeline.models import TrainedModels
 
 TARGET_MS = 5.0
 FIRST_TARGET_MS = 20.0

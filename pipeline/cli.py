@@ -147,7 +147,7 @@ def _results(args: argparse.Namespace) -> int:
 
 
 def _curve(args: argparse.Namespace) -> int:
-    from pipeline.select.curve import run
+    from pipeline.curve.run import run
 
     params = read(CurveParams, args.params, _workers(args))
     train, select = read(TrainParams, args.params), read(SelectParams, args.params)
@@ -268,7 +268,7 @@ def _deploy(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from pipeline.evaluate.scene_file import plan_scene_file
+    from pipeline.plan.scene_file import plan_scene_file
 
     print(
         json.dumps(
@@ -296,7 +296,7 @@ def _view(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     from pipeline.export.lerobot import export
-    from pipeline.train.splits import read_splits
+    from pipeline.splits import read_splits
 
     splits = read_splits(args.splits)[0] if args.splits else None
     t0 = time.perf_counter()

@@ -32,9 +32,9 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
-from pipeline.train import learners as L
-from pipeline.train import sampling
-from pipeline.train.splits import fold_participants
+from pipeline.learning import learners as L
+from pipeline.learning import sampling
+from pipeline.splits import fold_participants
 
 
 def candidates() -> dict:

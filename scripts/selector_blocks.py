@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.train import selector as S
+from pipeline.learning import selector as S
 
 
 def held_out_scores(rows: pd.DataFrame, option: S.Option) -> dict[str, dict[str, float]]:

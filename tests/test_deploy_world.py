@@ -184,7 +184,7 @@ def test_grasp_zone_lies_between_the_open_fingers():
 def test_initial_sequences_reach_their_waypoints(sample_models):
     from pipeline.core.modes import quirks
     from pipeline.deploy import ik, init
-    from pipeline.train.adapter import TrainedModels
+    from pipeline.models import TrainedModels
 
     scene = scenes.generalisation_two(np.random.default_rng(0), 0, 7)
     problem, start = init.start_problem(scene)
@@ -264,9 +264,9 @@ def test_deploy_params_are_checked(tmp_path):
     for bad in (
         "conditions: [generalisation_3]",
         "methods: [hlp, magic]",
-        "update: newton",
+        "optimiser: {update: newton}",
         "workers: -1",
-        "noise: high",
+        "optimiser: {noise: high}",
         "ray_address: 3",
     ):
         (tmp_path / "params.yaml").write_text(f"deploy:\n  {bad}\n")

@@ -48,13 +48,16 @@ LAYERS = {  # a module may import its own layer or lower ones
 }
 
 
+FLOORS = ("learning", "plan")  # shared packages: the learners' recipe, the planning harness
+
+
 def _layer(path: Path) -> int:
     rel = path.relative_to(PACKAGE)
     if rel.parts[0] == "core":
         return LAYERS["core"]
     if rel.name == "cli.py" and len(rel.parts) == 1:
         return LAYERS["cli"]
-    if len(rel.parts) == 1:
+    if len(rel.parts) == 1 or rel.parts[0] in FLOORS:
         return LAYERS["foundation"]
     return LAYERS["stage"]
 
@@ -73,6 +76,5 @@ def test_imports_point_down_and_stages_do_not_import_each_other():
             trel = target.relative_to(PACKAGE)
             same_stage = len(rel.parts) > 1 and trel.parts[0] == rel.parts[0]
             if _layer(path) == _layer(target) == LAYERS["stage"] and not same_stage:
-                if trel.name == "run.py":
-                    problems.append(f"{rel} imports another stage's driver {trel}")
+                problems.append(f"{rel} imports another stage's {trel}")
     assert not problems, problems

@@ -16,8 +16,8 @@ from pipeline.core import arm
 from pipeline.core import layout as lay
 from pipeline.core.segmentation import ARM_PARTS, MOVE_TYPES
 from pipeline.evaluate import generalisation as gen
-from pipeline.evaluate import planning
 from pipeline.params import SegmentParams
+from pipeline.plan import harness as planning
 from pipeline.segment.run import run as segment
 
 UNSTRUCTURED_SUCCESSES = 281  # T100-T129 of the part's 12 participants (trial_results)

@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from pipeline.heldout import protocol
+from pipeline.learning.fold import fold_fits
 from pipeline.params import HeldoutParams, SelectParams, TrainParams
-from pipeline.train.fold import fold_fits
 from tests.helpers import SMALL_TRAIN
 
 GAP, OBJ = "gap", "object"

@@ -9,11 +9,11 @@ import shutil
 
 import pytest
 
+from pipeline import store
 from pipeline.cli import main
-from pipeline.train import store
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.learners import MODELS
-from pipeline.train.splits import fold_participants, read_splits
+from pipeline.learning.learners import MODELS
+from pipeline.models import TrainedModels
+from pipeline.splits import fold_participants, read_splits
 
 
 def _refused(capsys, args, *words) -> str:

@@ -14,8 +14,8 @@ from pipeline.core import planner, selection
 from pipeline.core import rows as rw
 from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
+from pipeline.learning import selector as S
 from pipeline.params import EvaluateParams, SelectParams, TrainParams
-from pipeline.train import selector as S
 from tests.helpers import GOOD_SCENE as GOOD
 from tests.helpers import SMALL_TRAIN
 
@@ -253,8 +253,8 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
 
     # A learning-curve point of a whole fold is that fold: its learners and selector, planned
     # (not trained again), so it scores what evaluate scores.
+    from pipeline.curve.run import run as curve
     from pipeline.params import CurveParams
-    from pipeline.select.curve import run as curve
 
     args = (sample_ingest, sample_segment, sample_models, tmp_path / "curve", tmp_path / "r")
     curve(CurveParams(sizes=(4,), draws=2), train, params, *args, True, out)
@@ -268,8 +268,8 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
 
 
 def test_learning_curve_on_the_sample(sample_ingest, sample_segment, sample_models, tmp_path):
+    from pipeline.curve.run import run as curve
     from pipeline.params import CurveParams
-    from pipeline.select.curve import run as curve
 
     train = TrainParams(**{**SMALL_TRAIN, "mc_splits": 1})
     report = curve(

@@ -184,15 +184,21 @@ def _deploy(models, tmp_path, *extra):
 @pytest.mark.parametrize(
     "text, words",
     [
-        ("deploy:\n  wall_cap: soon\n", "wall_cap: input should be a valid number"),
-        ("deploy:\n  noise: 2\n", "noise"),
+        (
+            "deploy:\n  optimiser:\n    wall_cap: soon\n",
+            "optimiser.wall_cap: input should be a valid number",
+        ),
+        ("deploy:\n  optimiser:\n    noise: 2\n", "optimiser.noise"),
+        ("deploy:\n  optimiser:\n    sample: 2\n", "unknown key 'optimiser.sample'"),
         ("deploy:\n  seed: '7'\n", "seed: input should be a valid integer"),
         ("deploy:\n  scenes: 0\n", "scenes"),
         ("deploy:\n  conditions: [generalisation_3]\n", "conditions.0"),
         ("deploy:\n  methods: []\n", "methods"),
-        ("deploy:\n  update: newton\n", "update"),
+        ("deploy:\n  optimiser:\n    update: newton\n", "optimiser.update"),
         ("deploy:\n  ray_address: 3\n", "ray_address"),
-        ("deploy:\n  budget_steps: true\n", "budget_steps"),
+        ("deploy:\n  optimiser:\n    budget_steps: true\n", "optimiser.budget_steps"),
+        ("deploy:\n  seeds: 0\n", "seeds"),
+        ("deploy:\n  scenes: 1000000000\n", "scenes"),
     ],
 )
 def test_deploy_bad_params(sample_models, tmp_path, capsys, text, words):

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.train import learners as L
-from pipeline.train import sampling, store
-from pipeline.train.splits import fold_participants, make_splits
+from pipeline.learning import learners as L
+from pipeline.learning import sampling, store
+from pipeline.splits import fold_participants, make_splits
 
 PEOPLE = [
     f"sub_{i:02d}"
@@ -198,8 +198,8 @@ def test_a_lone_split_unvalidated_gives_the_same_models(sample_segment, tmp_path
     the same model files; only the cards say they were not validated."""
     from conftest import SMALL_TRAIN
 
+    from pipeline.learning.fold import train_fold
     from pipeline.params import TrainParams
-    from pipeline.train.fold import train_fold
 
     params = TrainParams(**{**SMALL_TRAIN, "mc_splits": 1})
     people = ["sub_01", "sub_02", "sub_03", "sub_04"]
@@ -264,7 +264,7 @@ def test_predicting_distinct_rows_gives_every_rows_answer():
 def test_an_arm_row_asked_again_gets_the_same_numbers(sample_models):
     """Ra's answers kept per row: a repeated row, in the same call or a later one, gets
     exactly what a one-row prediction of a fresh model gives."""
-    from pipeline.train.adapter import TrainedModels
+    from pipeline.models import TrainedModels
 
     folder = sample_models / "corrected" / "fold_0"
     kept, fresh = TrainedModels(folder), TrainedModels(folder)

@@ -10,10 +10,10 @@ import pytest
 from pipeline import rerun_io, schemas
 from pipeline.cli import main
 from pipeline.evaluate.run import run as evaluate
+from pipeline.learning.learners import MODELS
 from pipeline.params import EvaluateParams
-from pipeline.train.learners import MODELS
+from pipeline.splits import fold_participants
 from pipeline.train.run import TABLES
-from pipeline.train.splits import fold_participants
 from pipeline.train.view import save_recording
 
 

@@ -28,7 +28,7 @@ CODE = {
     "sto": ("deploy",),
     "corridor": ("deploy",),
     "line": ("deploy",),
-    "hlp": ("deploy", "core", "train/adapter.py", "train/learners.py", "train/store.py"),
+    "hlp": ("deploy", "core", "models.py", "learning/learners.py", "store.py"),
 }
 # Modules of deploy/ that only report: editing them does not invalidate results.
 REPORTING = {"run.py", "report.py", "markdown.py", "plots.py", "stats.py", "view.py", "cache.py"}

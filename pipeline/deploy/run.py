@@ -26,9 +26,9 @@ from pipeline.deploy import cache, markdown, plots, power, report
 from pipeline.deploy.scenes import RobotScene, make_scene
 from pipeline.deploy.tasks import CHECKS, Shared, Task, run_task
 from pipeline.errors import InputError
+from pipeline.models import TrainedModels
 from pipeline.params import CONDITIONS, METHODS, OPTIMISED, DeployParams
 from pipeline.provenance import versions
-from pipeline.train.adapter import TrainedModels
 
 META_KEY = b"hlp.deploy"  # the records' Parquet metadata: params, detection cases, versions
 

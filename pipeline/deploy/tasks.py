@@ -66,7 +66,7 @@ def _models(blob: dict[str, bytes], fingerprint: str, mode: str):
     """The trained models from their files' bytes (sent to the worker once), loaded once per
     worker process."""
     if fingerprint not in _MODELS:
-        from pipeline.train.adapter import TrainedModels
+        from pipeline.models import TrainedModels
 
         with tempfile.TemporaryDirectory(prefix="hlp-models-") as tmp:
             for name, data in blob.items():

@@ -20,8 +20,8 @@ import pandas as pd
 from pipeline.atomic import atomic_file
 from pipeline.core.modes import quirks
 from pipeline.evaluate.generalisation import NAMES
-from pipeline.evaluate.planning import METHODS
-from pipeline.heldout import report as heldout_report
+from pipeline.plan import heldout as heldout_report
+from pipeline.plan.harness import METHODS
 from pipeline.provenance import footer, stamped
 
 Z95 = 1.96

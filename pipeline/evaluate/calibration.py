@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.core import calibration as C
-from pipeline.evaluate.planning import element_agreements
+from pipeline.plan.harness import element_agreements
 
 
 def candidate_rows(fold: int, demo, result, selector) -> list[dict]:

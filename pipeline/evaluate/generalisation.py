@@ -19,7 +19,7 @@ import pandas as pd
 from pipeline import timings as timings_file
 from pipeline.atomic import atomic_file
 from pipeline.dataset import BLOCK_NAMES
-from pipeline.evaluate.planning import METHODS
+from pipeline.plan.harness import METHODS
 from pipeline.provenance import footer, stamped
 
 MODE = "general"

@@ -30,12 +30,12 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
-from pipeline.evaluate.planning import METHODS, evaluate_fold
-from pipeline.heldout import report as heldout_report
 from pipeline.inputs import selected_modes
 from pipeline.params import EvaluateParams
+from pipeline.plan import heldout as heldout_report
+from pipeline.plan.harness import METHODS, evaluate_fold
 from pipeline.provenance import footer, stamped
-from pipeline.train.splits import fold_participants, read_splits
+from pipeline.splits import fold_participants, read_splits
 
 PAPER = {  # Table I of the paper: mean, std over 5 folds
     "cg_accuracy": (0.95, 0.002),

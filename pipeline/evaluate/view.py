@@ -16,9 +16,9 @@ from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
 from pipeline.dataset import display_name
+from pipeline.models import TrainedModels
 from pipeline.segmented import human_of, segmented_demos, start_state
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.splits import fold_participants
+from pipeline.splits import fold_participants
 
 
 def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int) -> list[str]:

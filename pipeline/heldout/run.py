@@ -22,12 +22,12 @@ import pandas as pd
 
 from pipeline import parallel
 from pipeline.atomic import atomic_dir, claims
-from pipeline.evaluate.planning import evaluate_fold, test_demos, unmirror
 from pipeline.heldout import protocol, report
+from pipeline.learning import selector as S
+from pipeline.learning.fold import train_fold
 from pipeline.params import HeldoutParams, SelectParams, TrainParams
-from pipeline.select.candidates import group_candidates, write_candidates
-from pipeline.train import selector as S
-from pipeline.train.fold import train_fold
+from pipeline.plan.candidates import group_candidates, write_candidates
+from pipeline.plan.harness import evaluate_fold, test_demos, unmirror
 
 STREAM = (1,)  # the protocol's random streams (train.fold.fold_seed), apart from train's
 

@@ -1,4 +1,4 @@
-"""The select stage: a learned path selector per (mode, fold) (`pipeline/train/selector.py`).
+"""The select stage: a learned path selector per (mode, fold) (`pipeline/learning/selector.py`).
 
 Outputs, under `out` (`selectors/` in dvc.yaml):
     <mode>/fold_<k>/selector.skops, .json   the selector and its card (inner groups,
@@ -20,11 +20,11 @@ from pipeline import parallel
 from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
+from pipeline.learning import selector as S
 from pipeline.params import SelectParams, TrainParams
+from pipeline.plan.candidates import group_candidates, write_candidates
 from pipeline.provenance import stamped
-from pipeline.select.candidates import group_candidates, write_candidates
-from pipeline.train import selector as S
-from pipeline.train.splits import fold_participants, read_splits
+from pipeline.splits import fold_participants, read_splits
 
 
 @claims("select", out="out_dir", inputs=("ingest_dir", "seg_dir", "models_dir"))

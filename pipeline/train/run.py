@@ -20,10 +20,10 @@ import pyarrow.parquet as pq
 from pipeline import parallel, schemas, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
+from pipeline.learning.fold import TABLES, fold_fits, fold_inputs, run_fit, save_fold
 from pipeline.params import TrainParams
 from pipeline.provenance import stamped
-from pipeline.train.fold import TABLES, fold_fits, fold_inputs, run_fit, save_fold
-from pipeline.train.splits import fold_participants, make_splits
+from pipeline.splits import fold_participants, make_splits
 
 __all__ = ["TABLES", "run"]
 

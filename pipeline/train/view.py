@@ -19,9 +19,8 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
-from pipeline import rerun_io
-from pipeline.train import learners as L
-from pipeline.train import store
+from pipeline import rerun_io, store
+from pipeline.learning import learners as L
 
 CLASSIFIERS = ("gap", "object", "path", "direction")
 REGRESSORS = ("arm_sh", "arm_el")

@@ -29,10 +29,10 @@ from sklearn.linear_model import Ridge
 from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import PolynomialFeatures, StandardScaler
 
+from pipeline import store
 from pipeline.core import selection
 from pipeline.errors import HlpError
 from pipeline.params import SelectParams
-from pipeline.train import store
 
 FEATURES = selection.FEATURES
 FILE = "selector.skops"

@@ -40,9 +40,9 @@ from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan, prepare
 from pipeline.dataset import BLOCK_NAMES
 from pipeline.demos import demo_trials, participant_layout_demos
+from pipeline.learning.selector import LearnedSelector
+from pipeline.models import TrainedModels
 from pipeline.segmented import human_of, segmented_demos, start_state
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.selector import LearnedSelector
 
 BASELINES = ("line", "majority", "random")
 METHODS = ("hlp", "hlp_learned", *BASELINES, "hlp_oracle", "hlp_oracle_options")

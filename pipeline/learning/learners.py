@@ -20,8 +20,8 @@ from sklearn.svm import SVC
 
 from pipeline.core import taskspace as ts
 from pipeline.core.geometry import BLOCKS
-from pipeline.train import sampling
-from pipeline.train.gp import SubsetGPR
+from pipeline.learning import sampling
+from pipeline.learning.gp import SubsetGPR
 
 DIRECTIONS = BLOCKS  # the categories of every direction feature, one-hot in this order
 FREE_COLUMNS = tuple(f"free_{b}" for b in BLOCKS)

@@ -15,7 +15,7 @@ from pipeline.errors import HlpError
 
 # Types a model file may hold beyond skops' defaults; anything else refuses to load.
 ALLOWED_TYPES = {
-    "pipeline.train.gp.SubsetGPR",
+    "pipeline.learning.gp.SubsetGPR",
     "sklearn.ensemble._hist_gradient_boosting.binning._BinMapper",
     "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
     "sklearn.gaussian_process.kernels.ConstantKernel",

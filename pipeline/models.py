@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import sklearn
 
+from pipeline import store
 from pipeline.errors import HlpError
-from pipeline.train import learners as L
-from pipeline.train import store
-from pipeline.train.learners import MODELS
+from pipeline.learning import learners as L
+from pipeline.learning.learners import MODELS
 
 FAR_TOL = 1e-6  # |score - intercept| below which an RBF SVM answers from no data
 

@@ -26,13 +26,13 @@ import pandas as pd
 from pipeline import parallel
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
-from pipeline.evaluate.planning import evaluate_fold
+from pipeline.learning import selector as S
+from pipeline.learning.fold import train_fold
 from pipeline.params import CurveParams, SelectParams, TrainParams
+from pipeline.plan.candidates import group_candidates, write_candidates
+from pipeline.plan.harness import evaluate_fold
 from pipeline.provenance import stamped
-from pipeline.select.candidates import group_candidates, write_candidates
-from pipeline.train import selector as S
-from pipeline.train.fold import train_fold
-from pipeline.train.splits import fold_participants, read_splits
+from pipeline.splits import fold_participants, read_splits
 
 SELECTIONS = {"hlp": "least collision", "hlp_learned": "learned"}
 

@@ -35,9 +35,9 @@ from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan
 from pipeline.errors import HlpError
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.selector import FILE as SELECTOR_FILE
-from pipeline.train.selector import LearnedSelector
+from pipeline.learning.selector import FILE as SELECTOR_FILE
+from pipeline.learning.selector import LearnedSelector
+from pipeline.models import TrainedModels
 
 Number = Annotated[StrictFloat | StrictInt, Field(allow_inf_nan=False)]
 Positive = Annotated[StrictFloat | StrictInt, Field(gt=0, allow_inf_nan=False)]

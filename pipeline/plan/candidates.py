@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.evaluate.planning import planned_candidates
+from pipeline.learning import selector as S
+from pipeline.learning.fold import train_fold
+from pipeline.models import TrainedModels
 from pipeline.params import TrainParams
-from pipeline.train import selector as S
-from pipeline.train.adapter import TrainedModels
-from pipeline.train.fold import train_fold
+from pipeline.plan.harness import planned_candidates
 
 
 def group_candidates(

@@ -17,11 +17,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline import schemas, tables
+from pipeline import schemas, store, tables
 from pipeline.core.modes import MODES, quirks
+from pipeline.learning import learners as L
 from pipeline.params import TrainParams
-from pipeline.train import learners as L
-from pipeline.train import store
 
 TABLES = {
     "gap": "examples_gap",
