@@ -20,6 +20,7 @@ stages:
     - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/stages.py
     - pipeline/tables.py
     params:
     - data.source
@@ -68,6 +69,7 @@ stages:
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/segment
+    - pipeline/stages.py
     - pipeline/tables.py
     params:
     - segment
@@ -108,6 +110,7 @@ stages:
     - pipeline/rerun_io.py
     - pipeline/schemas.py
     - pipeline/splits.py
+    - pipeline/stages.py
     - pipeline/store.py
     - pipeline/tables.py
     - pipeline/train
@@ -160,6 +163,7 @@ stages:
     - pipeline/segmented.py
     - pipeline/select
     - pipeline/splits.py
+    - pipeline/stages.py
     - pipeline/store.py
     - pipeline/tables.py
     params:
@@ -208,6 +212,7 @@ stages:
     - pipeline/provenance.py
     - pipeline/schemas.py
     - pipeline/segmented.py
+    - pipeline/stages.py
     - pipeline/store.py
     - pipeline/tables.py
     params:
@@ -276,6 +281,7 @@ stages:
     - pipeline/schemas.py
     - pipeline/segmented.py
     - pipeline/splits.py
+    - pipeline/stages.py
     - pipeline/store.py
     - pipeline/tables.py
     params:
@@ -327,6 +333,7 @@ stages:
     - pipeline/schemas.py
     - pipeline/segmented.py
     - pipeline/splits.py
+    - pipeline/stages.py
     - pipeline/store.py
     - pipeline/tables.py
     - pipeline/timings.py
@@ -434,6 +441,7 @@ stages:
     - pipeline/provenance.py
     - pipeline/rerun_io.py
     - pipeline/schemas.py
+    - pipeline/stages.py
     - pipeline/store.py
     - pipeline/timings.py
     params:
@@ -480,9 +488,9 @@ stages:
     - pipeline/export
     - pipeline/ingested.py
     - pipeline/parallel.py
-    - pipeline/params.py
     - pipeline/schemas.py
     - pipeline/splits.py
+    - pipeline/stages.py
     - pipeline/tables.py
     outs:
     - data/lerobot
@@ -502,8 +510,8 @@ stages:
     - pipeline/atomic.py
     - pipeline/cli.py
     - pipeline/errors.py
-    - pipeline/params.py
     - pipeline/results.py
+    - pipeline/stages.py
     outs:
     - docs/results.md:
         cache: false

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -109,3 +110,22 @@ def check(against: str, tolerance: float, repo: Path, files=FILES) -> list[dict]
         reproduced = headline(name, _json(path, path.read_text()))
         rows += [{"file": name, **r} for r in compare(committed, reproduced, tolerance)]
     return rows
+
+
+def main(args) -> int:
+    """`hlp` check: its options are declared in `pipeline/stages.py`."""
+    from pathlib import Path
+
+    rows = check(args.against, args.tolerance, Path(args.repo))
+    differ = [r for r in rows if not r["holds"]]
+    for r in differ if not args.all else rows:
+        diff = f"{r['diff']:.4g}" if isinstance(r["diff"], float) else (r["diff"] or "")
+        state = "ok" if r["holds"] else "DIFFERS"
+        print(f"{state:7} {r['file']}: {r['key']}: committed {r['committed']}, "
+              f"reproduced {r['reproduced']} {diff}")  # fmt: skip
+    print(
+        f"check: {len(rows) - len(differ)} of {len(rows)} headline numbers within "
+        f"{args.tolerance} of {args.against}" + (f"; {len(differ)} differ" if differ else ""),
+        file=sys.stderr,
+    )
+    return 1 if differ else 0

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import struct
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -152,3 +153,34 @@ def _check_tree(out: McapCheck, parents, first_transform, entity_frames) -> None
             out.problems.append(f"{where}: frame {frame!r} has no transform path to {display!r}")
         elif locked and frame != roots[frame] and first_transform.get(frame, t + 1) > t:
             out.problems.append(f"{where}: frame {frame!r} has no transform at or before {t}")
+
+
+def main(args) -> int:
+    """`hlp` check-mcap: its options are declared in `pipeline/stages.py`."""
+    from pathlib import Path
+
+    from pipeline.errors import SourceError
+    from pipeline.parallel import run_tasks
+
+    files = []
+    for path in map(Path, args.paths):
+        if not path.exists():
+            raise SourceError(f"{path} does not exist; expected an .mcap file or a folder of them")
+        files += sorted(path.rglob("*.mcap")) if path.is_dir() else [path]
+    if not files:
+        raise SourceError(f"no .mcap files under {' '.join(args.paths)}")
+    jobs = [(str(f), 1 if i < args.full else args.every) for i, f in enumerate(files)]
+    bad = messages = 0
+    for (path, _), (n, problems) in run_tasks(
+        check_task, jobs, workers=args.workers, desc="check-mcap", unit="file", quiet=args.quiet
+    ):
+        messages += n
+        bad += bool(problems)
+        for problem in problems[:20]:
+            print(f"{path}: {problem}")
+    print(
+        f"check-mcap: {len(files) - bad} of {len(files)} files ({messages} messages) read as "
+        "Foxglove reads them" + (f"; {bad} with problems" if bad else ""),
+        file=sys.stderr,
+    )
+    return 1 if bad else 0

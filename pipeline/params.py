@@ -470,3 +470,8 @@ def read(cls: type[_Section], path: str | Path, overrides: dict[str, Any] | None
     section = cls.section
     values = {**load_section(path, section), **{k: v for k, v in (overrides or {}).items()}}
     return cls.from_dict(values, source=str(path))
+
+
+def overrides(args, *names: str) -> dict[str, Any]:
+    """The command-line options `names` that were given (not None), as params overrides."""
+    return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}

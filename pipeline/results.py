@@ -10,6 +10,7 @@ reports/full/robot.json. A report that is absent is said to be absent.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from pipeline.atomic import atomic_file
@@ -182,3 +183,10 @@ def write(root: str | Path, out: str | Path) -> Path:
     with atomic_file(Path(out)) as tmp:
         tmp.write_text(markdown(root))
     return Path(out)
+
+
+def main(args) -> int:
+    """`hlp` results: its options are declared in `pipeline/stages.py`."""
+    path = write(args.root, args.out)
+    print(f"results: {path} written from the reports under {args.root}", file=sys.stderr)
+    return 0

@@ -66,17 +66,17 @@ def closure(start: set[str], entry: Path | None = None) -> set[Path]:
 
 
 def _handler_imports(command: str) -> set[str]:
-    """The modules `hlp <command>` imports: cli.py's own and its handler's lazy imports."""
+    """The modules `hlp <command>` imports: cli.py's own and the module of the command's
+    `main` (`pipeline/stages.py`)."""
+    from pipeline.stages import BY_NAME
+
     tree = ast.parse((PACKAGE / "cli.py").read_text())
     top = {
         n.module
         for n in tree.body
         if isinstance(n, ast.ImportFrom) and n.module and n.module.startswith("pipeline")
     }
-    handler = next(
-        n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == f"_{command}"
-    )
-    return {*top, *_imports(handler, "pipeline")}
+    return {*top, BY_NAME[command].main.split(":")[0]}
 
 
 def stage_closure(command: str) -> set[Path]:

@@ -78,3 +78,27 @@ def test_imports_point_down_and_stages_do_not_import_each_other():
             if _layer(path) == _layer(target) == LAYERS["stage"] and not same_stage:
                 problems.append(f"{rel} imports another stage's {trel}")
     assert not problems, problems
+
+
+def test_every_input_folder_of_a_stage_command_is_a_dependency():
+    """The inputs are declared once (`pipeline/stages.py`); dvc.yaml's deps must hold every
+    input folder the stage's command names."""
+    import shlex
+
+    import yaml
+
+    from pipeline.stages import BY_NAME
+
+    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    missing = []
+    for name, spec in stages.items():
+        words = shlex.split(spec["cmd"])
+        command = BY_NAME[words[1]]
+        deps = [str(d) for d in spec.get("deps", [])]
+        for arg in command.inputs():
+            for flag in arg.flags:
+                if flag in words:
+                    value = words[words.index(flag) + 1].rstrip("/")
+                    if not any(d == value or d.startswith(value + "/") for d in deps):
+                        missing.append(f"{name}: {flag} {value}")
+    assert not missing, missing

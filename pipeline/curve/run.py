@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +30,7 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
 from pipeline.learning import selector as S
 from pipeline.learning.fold import train_fold
-from pipeline.params import CurveParams, SelectParams, TrainParams
+from pipeline.params import CurveParams, SelectParams, TrainParams, overrides, read
 from pipeline.plan.candidates import group_candidates, write_candidates
 from pipeline.plan.harness import evaluate_fold
 from pipeline.provenance import stamped
@@ -193,3 +195,30 @@ def _plot(df: pd.DataFrame, mode: str, path: Path) -> None:
     with atomic_file(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
+
+
+def main(args) -> int:
+    """`hlp` curve: its options are declared in `pipeline/stages.py`."""
+    params = read(CurveParams, args.params, overrides(args, "workers"))
+    train, select = read(TrainParams, args.params), read(SelectParams, args.params)
+    t0 = time.perf_counter()
+    report = run(
+        params,
+        train,
+        select,
+        args.ingest,
+        args.segmented,
+        args.models,
+        args.out,
+        args.reports,
+        args.quiet,
+        args.selectors,
+    )
+    for p in report["points"]:
+        print(
+            f"curve [{report['mode']} {p['selection']}]: {p['size']} training participants, "
+            f"s_HLP {p['mean']:.3f} over {p['count']} draws",
+            file=sys.stderr,
+        )
+    print(f"curve: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

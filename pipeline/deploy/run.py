@@ -14,6 +14,7 @@ robot_anytime.csv/.png, robot_success.png, logs/deploy.rrd.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from pipeline.deploy.scenes import RobotScene, make_scene
 from pipeline.deploy.tasks import CHECKS, Shared, Task, run_task
 from pipeline.errors import InputError
 from pipeline.models import TrainedModels
-from pipeline.params import CONDITIONS, METHODS, OPTIMISED, DeployParams
+from pipeline.params import CONDITIONS, METHODS, OPTIMISED, DeployParams, overrides, read
 from pipeline.provenance import versions
 
 META_KEY = b"hlp.deploy"  # the records' Parquet metadata: params, detection cases, versions
@@ -243,3 +244,45 @@ def save_recording(path, tasks: list[Task], records: dict, params: DeployParams)
         run_ = sto.execute(problem, np.asarray(record["points"]), np.asarray(record["steps"]))
         views.append(view.make_view(scene, problem.model, run_, record))
     view.save(path, views)
+
+
+def main(args) -> int:
+    """`hlp` deploy: its options are declared in `pipeline/stages.py`."""
+    if args.report_only:
+        if not args.records:
+            raise InputError("--report-only needs --records FILE (a deploy run's runs.parquet)")
+        report = report_only(args.records, args.reports)
+        print(f"deploy: reports of {args.records} written to {args.reports}", file=sys.stderr)
+        return 0
+    given = overrides(args, "workers", "scenes", "seeds", "ray_address")
+    if args.conditions:
+        given["conditions"] = tuple(args.conditions)
+    params = read(DeployParams, args.params, given)
+    report = run(
+        args.models,
+        args.out,
+        args.reports,
+        params,
+        rrd=args.rrd,
+        quiet=args.quiet,
+        cache_dir=args.cache,
+        records=args.records,
+    )
+    for condition, methods in report["table"].items():
+        print(
+            f"deploy [{condition}]: "
+            + ", ".join(
+                f"{m} clean {r['clean_success_rate']:.0%} (strict {r['strict_success_rate']:.0%},"
+                f" success {r['success_rate']:.0%})"
+                for m, r in methods.items()
+            ),
+            file=sys.stderr,
+        )
+    for name, check in report["power"].items():
+        print(f"deploy power [{name}]: {check['summary']}", file=sys.stderr)
+    sweep = report["sweep"]
+    print(
+        f"deploy: {sweep['ran']} runs, {sweep['cached']} from the cache; {report['seconds']:.1f} s",
+        file=sys.stderr,
+    )
+    return 0

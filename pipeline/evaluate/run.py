@@ -16,6 +16,8 @@ from __future__ import annotations
 import itertools
 import json
 import os
+import sys
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -31,7 +33,7 @@ from pipeline.core import metric
 from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.inputs import selected_modes
-from pipeline.params import EvaluateParams
+from pipeline.params import EvaluateParams, SegmentParams, overrides, read
 from pipeline.plan import heldout as heldout_report
 from pipeline.plan.harness import METHODS, evaluate_fold
 from pipeline.provenance import footer, stamped
@@ -623,3 +625,49 @@ def _plots(df: pd.DataFrame, modes, reports_dir: Path) -> None:
         plt.tight_layout()
         plt.savefig(reports_dir / f"confusion_{mode}.png", dpi=100)
         plt.close(fig)
+
+
+def main(args) -> int:
+    """`hlp` evaluate: its options are declared in `pipeline/stages.py`."""
+    modes = read(SegmentParams, args.params).modes
+    params = read(EvaluateParams, args.params, overrides(args, "workers"))
+    t0 = time.perf_counter()
+    report = run(
+        args.ingest,
+        args.segmented,
+        args.models,
+        args.out,
+        args.reports,
+        modes,
+        params,
+        quiet=args.quiet,
+        selectors_dir=args.selectors,
+        heldout_json=args.heldout,
+    )
+    if args.rrd:
+        from pipeline.evaluate.view import save_recording
+
+        save_recording(
+            args.rrd, args.ingest, args.segmented, args.models, modes[0], params.rerun_trials
+        )
+    for mode, r in report.get("modes", {}).items():
+        for name, t in (("", r["table1"]), (" learned selection", r.get("learned_selection"))):
+            if t:
+                print(
+                    f"evaluate [{mode}{name}]: "
+                    + ", ".join(f"{k} {v['mean']:.3f}±{v['std']:.3f}" for k, v in t.items()),
+                    file=sys.stderr,
+                )
+    for block, entry in report.get("generalisation", {}).get("blocks", {}).items():
+        m = entry["methods"]
+        print(
+            f"evaluate [general {block}]: planned {m['hlp']['planned']}/{entry['trials']}, "
+            + ", ".join(
+                f"{name} s_HLP {r['s_hlp']:.3f} exact {r['exact']:.3f}"
+                for name, r in m.items()
+                if r["s_hlp"] is not None
+            ),
+            file=sys.stderr,
+        )
+    print(f"evaluate: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

@@ -16,6 +16,8 @@ Outputs: <out>/models/<mode>/fold_<k>, <out>/selectors/<mode>/fold_<k>, <out>/tr
 from __future__ import annotations
 
 import json
+import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -25,7 +27,7 @@ from pipeline.atomic import atomic_dir, claims
 from pipeline.heldout import protocol, report
 from pipeline.learning import selector as S
 from pipeline.learning.fold import train_fold
-from pipeline.params import HeldoutParams, SelectParams, TrainParams
+from pipeline.params import HeldoutParams, SelectParams, TrainParams, overrides, read
 from pipeline.plan.candidates import group_candidates, write_candidates
 from pipeline.plan.harness import evaluate_fold, test_demos, unmirror
 
@@ -173,3 +175,21 @@ def with_ceilings(trials: pd.DataFrame, scenes: dict[str, dict[str, tuple]]) -> 
     for column in ("loo_majority", "pairwise", "best_plan", "others"):
         out[column] = [ceilings[k].get(column) for k in keys]
     return out
+
+
+def main(args) -> int:
+    """`hlp` heldout: its options are declared in `pipeline/stages.py`."""
+    params = read(HeldoutParams, args.params, overrides(args, "workers"))
+    train, select = read(TrainParams, args.params), read(SelectParams, args.params)
+    t0 = time.perf_counter()
+    r = run(params, train, select, args.ingest, args.segmented, args.out, args.reports,
+            args.quiet)  # fmt: skip
+    text = ", ".join(f"{m} {v['s_hlp']:.3f}" for m, v in {**r["methods"], **r["ceiling"]}.items())
+    gap = r["gap_closed"]
+    print(
+        f"heldout [{params.mode}]: {r['trials']} trials on {r['scenes']} scenes: {text}; "
+        + (f"gap closed {gap:.2f}" if gap is not None else "no gap"),
+        file=sys.stderr,
+    )
+    print(f"heldout: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import os
+import sys
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -27,7 +29,7 @@ from pipeline.ingest.faults import CODES
 from pipeline.ingest.participant import ParticipantResult, ingest_participant
 from pipeline.ingest.results import read_participants
 from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
-from pipeline.params import IngestParams
+from pipeline.params import DataParams, IngestParams, overrides, read
 from pipeline.provenance import stamped
 
 
@@ -168,3 +170,21 @@ def _report(source: str, trials: pa.Table, results, participants, ignored_top) -
         "ignored_files": sorted([*ignored_top, *(f for r in results for f in r.ignored_files)]),
         "source_problems": [p for r in results for p in r.problems],
     }
+
+
+def main(args) -> int:
+    """`hlp` ingest: its options are declared in `pipeline/stages.py`."""
+    params = read(IngestParams, args.params, overrides(args, "workers"))
+    sources = args.source or read(DataParams, args.params).sources
+    t0 = time.perf_counter()
+    report = run(params, sources, args.out, rrd_path=args.rrd, quiet=args.quiet)
+    elapsed = time.perf_counter() - t0
+    print(
+        f"ingest: {report['trials_found']} trials found, {report['trials_ok']} ok, "
+        f"{report['trials_quarantined']} quarantined "
+        f"{json.dumps(report['quarantined_by_reason'])}; "
+        f"{report['structured_success_ok']} structured successes; "
+        f"{report['frames_written']} frames; {elapsed:.1f} s",
+        file=sys.stderr,
+    )
+    return 0

@@ -340,3 +340,17 @@ def plan_scene_file(path, models_dir, mode: str, selector_dir=None) -> dict:
     if not _finite(result):
         raise HlpError(f"{path}: the plan holds a non-finite number (a degenerate scene?)")
     return result
+
+
+def main(args) -> int:
+    """`hlp` plan: its options are declared in `pipeline/stages.py`."""
+    print(
+        json.dumps(
+            plan_scene_file(
+                args.scene, args.models or f"models/{args.mode}/fold_0", args.mode, args.selector
+            ),
+            indent=2,
+            allow_nan=False,
+        )
+    )
+    return 0

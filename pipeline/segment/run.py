@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import os
+import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -30,7 +32,7 @@ from pipeline.demos import (
     participant_layout_demos,
     participant_tables,
 )
-from pipeline.params import SegmentParams
+from pipeline.params import SegmentParams, overrides, read
 from pipeline.provenance import stamped
 from pipeline.segment.tables import add_demo, add_layout_demo, new_tables
 
@@ -237,3 +239,23 @@ def _snap_array(array: pa.Array) -> pa.Array:
         return pa.ListArray.from_arrays(array.offsets, values, mask=array.is_null())
     values = exact.snap(array.to_numpy(zero_copy_only=False))
     return pa.array(values, type=array.type, mask=array.is_null().to_numpy(zero_copy_only=False))
+
+
+def main(args) -> int:
+    """`hlp` segment: its options are declared in `pipeline/stages.py`."""
+    params = read(SegmentParams, args.params, overrides(args, "workers"))
+    t0 = time.perf_counter()
+    report = run(params, args.inp, args.out, quiet=args.quiet)
+    if args.rrd:
+        from pipeline.segment.view import save_segment_recording
+
+        save_segment_recording(args.inp, params.rerun_demos, params.rerun_mode, args.rrd)
+    for mode, r in report["modes"].items():
+        demos = r["segmented"] + r["rejected"]
+        print(
+            f"segment [{mode}]: {demos} demos, {r['segmented']} segmented, "
+            f"{r['rejected']} rejected {json.dumps(r.get('rejected_by_reason', {}))}",
+            file=sys.stderr,
+        )
+    print(f"segment: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

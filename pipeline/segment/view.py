@@ -8,6 +8,7 @@ whole demo is shown mirrored (x negated), as the learners see it.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -366,3 +367,14 @@ def _demo_blueprint(trials: Iterable[rerun_io.TrialTracks]) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
     )
+
+
+def main(args) -> int:
+    """`hlp` view: its options are declared in `pipeline/stages.py`."""
+    view = demo_view(args.inp, args.participant, parse_trial(args.trial), args.mode)
+    if args.save:
+        save_demos(args.save, [view])
+        print(f"view: saved {args.save}", file=sys.stderr)
+    else:
+        show_demos([view])
+    return 0

@@ -14,6 +14,8 @@ Outputs, under `out` (`selectors/` in dvc.yaml):
 from __future__ import annotations
 
 import json
+import sys
+import time
 from pathlib import Path
 
 from pipeline import parallel
@@ -21,7 +23,7 @@ from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
 from pipeline.learning import selector as S
-from pipeline.params import SelectParams, TrainParams
+from pipeline.params import SelectParams, TrainParams, overrides, read
 from pipeline.plan.candidates import group_candidates, write_candidates
 from pipeline.provenance import stamped
 from pipeline.splits import fold_participants, read_splits
@@ -92,3 +94,21 @@ def run(
 def fit_selector(folder: str, mode: str, fold: int, groups, params: SelectParams) -> dict:
     """Choose, fit and save one fold's selector from its training rows; its card."""
     return S.save(Path(folder), mode, fold, groups, params)
+
+
+def main(args) -> int:
+    """`hlp` select: its options are declared in `pipeline/stages.py`."""
+    params = read(SelectParams, args.params, overrides(args, "workers"))
+    train = read(TrainParams, args.params)
+    t0 = time.perf_counter()
+    report = run(params, train, args.ingest, args.segmented, args.models, args.out, args.quiet)
+    for mode, folds in report["modes"].items():
+        for fold, v in folds.items():
+            print(
+                f"select [{mode} {fold}]: inner-group s_HLP learned {v['s_hlp_chosen']:.3f}, "
+                f"least collision {v['s_hlp_least_collision']:.3f}, "
+                f"oracle {v['s_hlp_oracle']:.3f} over {v['trials']} trials",
+                file=sys.stderr,
+            )
+    print(f"select: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

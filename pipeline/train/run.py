@@ -12,6 +12,8 @@ Outputs under `out`:
 from __future__ import annotations
 
 import json
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +23,7 @@ from pipeline import parallel, schemas, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
 from pipeline.learning.fold import TABLES, fold_fits, fold_inputs, run_fit, save_fold
-from pipeline.params import TrainParams
+from pipeline.params import SegmentParams, TrainParams, overrides, read
 from pipeline.provenance import stamped
 from pipeline.splits import fold_participants, make_splits
 
@@ -88,3 +90,25 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
 
 # Relative time of one fit (measured on a corrected fold): the order tasks are started in.
 _COST = {"path": 13.0, "arm_sh": 1.1, "arm_el": 1.1, "object": 0.35, "gap": 0.1, "direction": 0.05}
+
+
+def main(args) -> int:
+    """`hlp` train: its options are declared in `pipeline/stages.py`."""
+    params = read(TrainParams, args.params, overrides(args, "workers"))
+    modes = read(SegmentParams, args.params).modes
+    t0 = time.perf_counter()
+    report = run(params, args.inp, args.out, modes, quiet=args.quiet)
+    if args.rrd:
+        from pipeline.train.run import TABLES
+        from pipeline.train.view import save_recording
+
+        save_recording(args.rrd, args.out, args.inp, modes, TABLES)
+    for mode, folds in report["modes"].items():
+        for fold, learners in folds.items():
+            v = {
+                k: round(x["validation"].get("total", x["validation"].get("rmse")), 3)
+                for k, x in learners.items()
+            }
+            print(f"train [{mode} {fold}]: validation {json.dumps(v)}", file=sys.stderr)
+    print(f"train: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
