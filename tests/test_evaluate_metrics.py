@@ -7,7 +7,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from pipeline.evaluate.run import aggregate, by_scene_kind, fold_metrics, participant_style
+from pipeline.evaluate.table1 import aggregate, by_scene_kind, fold_metrics, participant_style
 
 
 def _trials() -> pd.DataFrame:
