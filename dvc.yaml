@@ -16,6 +16,7 @@ stages:
     - pipeline/ingested.py
     - pipeline/mcap_io.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py
@@ -64,6 +65,7 @@ stages:
     - pipeline/errors.py
     - pipeline/ingested.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py
@@ -105,6 +107,7 @@ stages:
     - pipeline/learning/learners.py
     - pipeline/learning/sampling.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py
@@ -154,9 +157,11 @@ stages:
     - pipeline/learning
     - pipeline/models.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/plan/__init__.py
     - pipeline/plan/candidates.py
+    - pipeline/plan/demos.py
     - pipeline/plan/harness.py
     - pipeline/provenance.py
     - pipeline/schemas.py
@@ -204,9 +209,11 @@ stages:
     - pipeline/learning
     - pipeline/models.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/plan/__init__.py
     - pipeline/plan/candidates.py
+    - pipeline/plan/demos.py
     - pipeline/plan/harness.py
     - pipeline/plan/heldout.py
     - pipeline/provenance.py
@@ -273,9 +280,11 @@ stages:
     - pipeline/learning
     - pipeline/models.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/plan/__init__.py
     - pipeline/plan/candidates.py
+    - pipeline/plan/demos.py
     - pipeline/plan/harness.py
     - pipeline/provenance.py
     - pipeline/schemas.py
@@ -324,8 +333,10 @@ stages:
     - pipeline/learning/selector.py
     - pipeline/models.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/plan/__init__.py
+    - pipeline/plan/demos.py
     - pipeline/plan/harness.py
     - pipeline/plan/heldout.py
     - pipeline/provenance.py
@@ -437,6 +448,7 @@ stages:
     - pipeline/learning/sampling.py
     - pipeline/models.py
     - pipeline/parallel.py
+    - pipeline/paramfile.py
     - pipeline/params.py
     - pipeline/provenance.py
     - pipeline/rerun_io.py

@@ -28,7 +28,8 @@ from pipeline.learning import learners as L
 from pipeline.learning import selector as S
 from pipeline.learning.fold import fold_fits, run_fit, train_fold
 from pipeline.models import TrainedModels
-from pipeline.params import CurveParams, SegmentParams, SelectParams, TrainParams, read
+from pipeline.paramfile import read
+from pipeline.params import CurveParams, SegmentParams, SelectParams, TrainParams
 from pipeline.plan.harness import evaluate_fold, planned_candidates
 from pipeline.splits import fold_participants, read_splits
 

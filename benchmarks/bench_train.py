@@ -19,7 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline.params import TrainParams, read
+from pipeline.paramfile import read
+from pipeline.params import TrainParams
 from pipeline.train.run import run
 
 TARGET_S = 180.0

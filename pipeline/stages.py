@@ -254,7 +254,7 @@ COMMANDS = (
     Command(
         "export",
         "the ingested trials in another tool's format",
-        "pipeline.export.lerobot:main",
+        "pipeline.export.run:main",
         (
             _arg("format", "lerobot: a LeRobot v3.0 dataset", choices=["lerobot"]),
             _arg("--in", "ingest output folder", "ingest", dest="inp", default="data/ingested"),

@@ -17,6 +17,7 @@ from pipeline.core import layout as lay
 from pipeline.core.segmentation import ARM_PARTS, MOVE_TYPES
 from pipeline.evaluate import generalisation as gen
 from pipeline.params import SegmentParams
+from pipeline.plan import demos as plan_demos
 from pipeline.plan import harness as planning
 from pipeline.segment.run import run as segment
 
@@ -69,9 +70,9 @@ def test_moved_obstacles_come_from_the_interaction_log(parts_ingest, general_seg
 
 def _demo(scene, choices, moved, mirrored=False):
     lengths, config, joints = arm.typical_start_state(scene.start)
-    return planning.TestDemo(
+    return plan_demos.TestDemo(
         "sub_01", 1, "unstructured", mirrored, scene, lengths, config, joints,
-        tuple(choices), frozenset(moved), planning.scene_key(scene, mirrored),
+        tuple(choices), frozenset(moved), plan_demos.scene_key(scene, mirrored),
     )  # fmt: skip
 
 
@@ -119,7 +120,7 @@ def test_majority_of_others_is_read_in_the_mirrored_scene_the_other_way():
         [[-x, z, w, d] for x, z, w, d in SCATTERED.obstacles_c], ["a", "b", "c"],
         (0.0, 0.175), (0.0, -0.25),
     )  # fmt: skip
-    assert planning.scene_key(mirrored, True) == planning.scene_key(SCATTERED, False)
+    assert plan_demos.scene_key(mirrored, True) == plan_demos.scene_key(SCATTERED, False)
     gaps = SCATTERED.row_elements(0)[0]
     others = [((("gap", int(gaps[0])),) + (("object", 2),) * (SCATTERED.rows - 1))] * 3
     demo = _demo(mirrored, [("gap", 0)] * SCATTERED.rows, set(), mirrored=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import yaml
 
+from pipeline import paramfile
 from pipeline import params as P
 
 MODELS = [getattr(P, name) for name in dir(P) if name.endswith("Params") and name != "read"]
@@ -23,8 +24,8 @@ def test_params_py_holds_no_default():
 def test_params_yaml_holds_every_setting():
     """Each section of params.yaml validates alone, with nothing filled in, and names only
     sections params.py knows."""
-    data = yaml.safe_load(P.DEFAULTS.read_text())
-    assert set(data) == set(P.SECTIONS)
+    data = yaml.safe_load(paramfile.DEFAULTS.read_text())
+    assert set(data) == set(paramfile.SECTIONS)
     for cls in MODELS:
         values = data
         for key in cls.defaults_at:
@@ -37,8 +38,8 @@ def test_params_yaml_holds_every_setting():
 def test_a_partial_section_takes_the_rest_from_params_yaml(tmp_path):
     path = tmp_path / "params.yaml"
     path.write_text("deploy:\n  scenes: 5\n  optimiser:\n    samples: 4\n")
-    d = P.read(P.DeployParams, path)
-    full = yaml.safe_load(P.DEFAULTS.read_text())["deploy"]
+    d = paramfile.read(P.DeployParams, path)
+    full = yaml.safe_load(paramfile.DEFAULTS.read_text())["deploy"]
     assert d.scenes == 5 and d.optimiser.samples == 4
     assert d.optimiser.iterations == full["optimiser"]["iterations"]
     assert d.seed == full["seed"] and P.DeployParams().scenes == full["scenes"]

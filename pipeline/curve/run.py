@@ -30,7 +30,8 @@ from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
 from pipeline.learning import selector as S
 from pipeline.learning.fold import train_fold
-from pipeline.params import CurveParams, SelectParams, TrainParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import CurveParams, SelectParams, TrainParams
 from pipeline.plan.candidates import group_candidates, write_candidates
 from pipeline.plan.harness import evaluate_fold
 from pipeline.provenance import stamped

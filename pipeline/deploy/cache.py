@@ -31,7 +31,8 @@ CODE = {
     "hlp": ("deploy", "core", "models.py", "learning/learners.py", "store.py"),
 }
 # Modules of deploy/ that only report: editing them does not invalidate results.
-REPORTING = {"run.py", "report.py", "markdown.py", "plots.py", "stats.py", "view.py", "cache.py"}
+REPORTING = {"run.py", "report.py", "verdicts.py", "markdown.py", "plots.py", "stats.py",
+             "view.py", "cache.py"}  # fmt: skip
 
 
 def _digest(*parts: bytes) -> str:

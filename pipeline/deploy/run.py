@@ -28,7 +28,8 @@ from pipeline.deploy.scenes import RobotScene, make_scene
 from pipeline.deploy.tasks import CHECKS, Shared, Task, run_task
 from pipeline.errors import InputError
 from pipeline.models import TrainedModels
-from pipeline.params import CONDITIONS, METHODS, OPTIMISED, DeployParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import CONDITIONS, METHODS, OPTIMISED, DeployParams
 from pipeline.provenance import versions
 
 META_KEY = b"hlp.deploy"  # the records' Parquet metadata: params, detection cases, versions

@@ -183,7 +183,8 @@ def _plot(report: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def markdown(report: dict) -> str:
+def _methods(report: dict) -> list[str]:
+    """Every method of every block, and the out-of-distribution rows."""
     lines = [
         "# Beyond the two-row lab: every block in the generalised model",
         "",
@@ -220,6 +221,11 @@ def markdown(report: dict) -> str:
             f"{h['ood_rows']} of {h['rows']} rows; refused: {entry['refused_by_reason'] or 'none'};"
             f" plans without rows: {h['zero_row_trials']}"
         )
+    return lines
+
+
+def _standing(report: dict) -> list[str]:
+    lines: list[str] = []
     lines += [
         "",
         "## Where each block stands",
@@ -239,6 +245,11 @@ def markdown(report: dict) -> str:
             f"| {block} | {t['planned_share']:.3f} | {t['s_hlp_minus_line']:+.3f} | "
             f"{t['exact_minus_line']:+.3f} | {ceiling} |"
         )
+    return lines
+
+
+def _lost(report: dict) -> list[str]:
+    lines: list[str] = []
     lines += [
         "",
         "## Where the agreement is lost",
@@ -273,4 +284,10 @@ def markdown(report: dict) -> str:
             + " | ".join(cell(k, "moved_mean") for k in shown)
             + f" | {gap:.3f} |"
         )
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def markdown(report: dict) -> str:
+    """reports/generalisation.md: every method of every block, where each block stands, and
+    where the agreement is lost."""
+    return "\n".join([*_methods(report), *_standing(report), *_lost(report)]) + "\n"

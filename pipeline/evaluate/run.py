@@ -29,7 +29,8 @@ from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.evaluate.table1 import learned_report, table1_report, write_reports
 from pipeline.inputs import selected_modes
-from pipeline.params import EvaluateParams, SegmentParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import EvaluateParams, SegmentParams
 from pipeline.plan.harness import evaluate_fold
 from pipeline.provenance import footer, stamped
 from pipeline.splits import fold_participants, read_splits
@@ -65,27 +66,7 @@ def run(
         for m in sorted(modes, key=lambda m: not quirks(m).general_layout)
         for k in range(folds)
     ]
-    rows: list[dict] = []
-    cands: dict[str, list[dict]] = {}  # the calibration's, per two-row mode with selectors
-    for job, (fold_rows, fold_cands) in parallel.run_tasks(
-        _evaluate_fold, jobs, workers=params.workers, desc="evaluate", unit="fold", quiet=quiet
-    ):
-        rows += fold_rows
-        if fold_cands:
-            cands.setdefault(job[3], []).extend(fold_cands)
-    table = schemas.conform(
-        pa.Table.from_pylist(rows, schemas.EVAL_TRIALS).sort_by(
-            [
-                ("mode", "ascending"),
-                ("fold", "ascending"),
-                ("participant", "ascending"),
-                ("trial", "ascending"),
-                ("method", "ascending"),
-            ]
-        ),
-        schemas.EVAL_TRIALS,
-        "evaluated trials",
-    )
+    table, cands = _planned(jobs, params.workers, quiet)
     df = table.to_pandas()
     trials = ingested.trials(ingest_dir).to_pandas()
     report: dict = {}
@@ -117,6 +98,24 @@ def run(
     for mode, (rep, rows) in calibrated.items():  # the two-row modes with selectors
         _write_calibration(rep, rows, reports_dir, mode)
     return report
+
+
+def _planned(jobs: list[tuple], workers: int, quiet: bool) -> tuple[pa.Table, dict]:
+    """Every fold planned: (the per-trial table, sorted and checked; the calibration's
+    candidates per two-row mode with selectors)."""
+    rows: list[dict] = []
+    cands: dict[str, list[dict]] = {}
+    for job, (fold_rows, fold_cands) in parallel.run_tasks(
+        _evaluate_fold, jobs, workers=workers, desc="evaluate", unit="fold", quiet=quiet
+    ):
+        rows += fold_rows
+        if fold_cands:
+            cands.setdefault(job[3], []).extend(fold_cands)
+    order = ["mode", "fold", "participant", "trial", "method"]
+    table = pa.Table.from_pylist(rows, schemas.EVAL_TRIALS).sort_by(
+        [(k, "ascending") for k in order]
+    )
+    return schemas.conform(table, schemas.EVAL_TRIALS, "evaluated trials"), cands
 
 
 def _evaluate_fold(

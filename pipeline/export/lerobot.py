@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -387,19 +385,3 @@ def _export(
     (out / "meta" / "info.json").write_text(json.dumps(info, indent=4))
     (out / "README.md").write_text(_card(info, eps))
     return ExportSummary(len(episodes), total, len(tasks), len(people))
-
-
-def main(args) -> int:
-    """`hlp` export: its options are declared in `pipeline/stages.py`."""
-    from pipeline.splits import read_splits
-
-    splits = read_splits(args.splits)[0] if args.splits else None
-    t0 = time.perf_counter()
-    summary = export(args.inp, args.out, splits, workers=args.workers, quiet=args.quiet)
-    print(
-        f"export {args.format}: {summary.episodes} episodes, {summary.frames} frames, "
-        f"{summary.tasks} tasks in {summary.files} data files to {args.out}; "
-        f"{time.perf_counter() - t0:.1f} s",
-        file=sys.stderr,
-    )
-    return 0

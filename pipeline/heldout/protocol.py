@@ -39,7 +39,7 @@ class Fold:
 
 
 def mirror_key(key: tuple) -> tuple:
-    """The scene key (`evaluate.planning.scene_key`: obstacles (name, x, y), target, start,
+    """The scene key (`plan.demos.scene_key`: obstacles (name, x, y), target, start,
     mm) of the layout mirrored left to right."""
     obstacles, target, start = key
     flipped = tuple(sorted((name, -x, y) for name, x, y in obstacles))

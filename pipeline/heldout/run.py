@@ -27,9 +27,11 @@ from pipeline.atomic import atomic_dir, claims
 from pipeline.heldout import protocol, report
 from pipeline.learning import selector as S
 from pipeline.learning.fold import train_fold
-from pipeline.params import HeldoutParams, SelectParams, TrainParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import HeldoutParams, SelectParams, TrainParams
 from pipeline.plan.candidates import group_candidates, write_candidates
-from pipeline.plan.harness import evaluate_fold, test_demos, unmirror
+from pipeline.plan.demos import test_demos, unmirror
+from pipeline.plan.harness import evaluate_fold
 
 STREAM = (1,)  # the protocol's random streams (train.fold.fold_seed), apart from train's
 
@@ -73,6 +75,49 @@ def _evaluate(ingest_dir, seg_dir, out, mode, fold, people, only, seed) -> list[
     )  # fmt: skip
 
 
+def _selectors(tmp: Path, dirs, mode, folds, training, held, train, select, workers, quiet):
+    """Every fold's learned selector, from inner groups of its training people planned by
+    learners trained without the group and without the fold's held-out scenes."""
+    groups = {
+        f.index: S.inner_groups(training[f.index], select.inner_groups, select.seed, f.index)
+        for f in folds
+    }
+    jobs = [
+        (
+            *dirs,
+            mode,
+            f.index,
+            g,
+            inner,
+            rest,
+            train,
+            select.inner_mc_splits,
+            held[f.index],
+            STREAM,
+        )
+        for f in folds
+        for g, inner, rest in S.held_out(groups[f.index])
+    ]
+    rows: dict[int, tuple[list, list]] = {}
+    for job, (elements, paths) in parallel.run_tasks(
+        group_candidates, jobs, workers=workers, desc="heldout selector rows", unit="group",
+        quiet=quiet,
+    ):  # fmt: skip
+        mine = rows.setdefault(job[3], ([], []))
+        mine[0].extend(elements)
+        mine[1].extend(paths)
+    for k, (elements, paths) in sorted(rows.items()):
+        folder = tmp / "selectors" / mode / f"fold_{k}"
+        folder.mkdir(parents=True)
+        write_candidates(folder, elements, paths)
+        S.save(folder, mode, k, groups[k], select)
+
+
+def _tested(held: dict, fold: protocol.Fold) -> frozenset:
+    """The fold's test demos: its test people's demos of its held-out scenes."""
+    return frozenset(d for d in held[fold.index] if d[0] in fold.participants)
+
+
 @claims("heldout", out="out_dir", inputs=("ingest_dir", "seg_dir"))
 def run(
     params: HeldoutParams,
@@ -85,7 +130,7 @@ def run(
     quiet: bool = False,
 ) -> dict:
     """Train, select, plan and score every fold; write the trials and the reports."""
-    mode, dirs = params.mode, (str(ingest_dir), str(seg_dir))
+    mode, dirs, workers = params.mode, (str(ingest_dir), str(seg_dir)), params.workers
     scenes, keys = shared_choices(*dirs, mode)
     people = sorted({p for s in scenes.values() for p in s})
     classes = protocol.scene_classes(keys)
@@ -97,56 +142,16 @@ def run(
             (dirs[1], str(tmp / "models"), mode, f.index, training[f.index], train, held[f.index])
             for f in folds
         ]
-        list(parallel.run_tasks(_train, jobs, workers=params.workers, desc="heldout learners",
+        list(parallel.run_tasks(_train, jobs, workers=workers, desc="heldout learners",
                                 unit="fold", quiet=quiet))  # fmt: skip
-        groups = {
-            f.index: S.inner_groups(training[f.index], select.inner_groups, select.seed, f.index)
-            for f in folds
-        }
+        _selectors(tmp, dirs, mode, folds, training, held, train, select, workers, quiet)
         jobs = [
-            (
-                *dirs,
-                mode,
-                f.index,
-                g,
-                inner,
-                rest,
-                train,
-                select.inner_mc_splits,
-                held[f.index],
-                STREAM,
-            )
-            for f in folds
-            for g, inner, rest in S.held_out(groups[f.index])
-        ]
-        rows: dict[int, tuple[list, list]] = {}
-        for job, (elements, paths) in parallel.run_tasks(
-            group_candidates, jobs, workers=params.workers, desc="heldout selector rows",
-            unit="group", quiet=quiet,
-        ):  # fmt: skip
-            mine = rows.setdefault(job[3], ([], []))
-            mine[0].extend(elements)
-            mine[1].extend(paths)
-        for k, (elements, paths) in sorted(rows.items()):
-            folder = tmp / "selectors" / mode / f"fold_{k}"
-            folder.mkdir(parents=True)
-            write_candidates(folder, elements, paths)
-            S.save(folder, mode, k, groups[k], select)
-        jobs = [
-            (
-                *dirs,
-                str(tmp),
-                mode,
-                f.index,
-                list(f.participants),
-                frozenset(d for d in held[f.index] if d[0] in f.participants),
-                params.seed,
-            )
+            (*dirs, str(tmp), mode, f.index, list(f.participants), _tested(held, f), params.seed)
             for f in folds
         ]
         planned = []
         for _, part in parallel.run_tasks(
-            _evaluate, jobs, workers=params.workers, desc="heldout plans", unit="fold", quiet=quiet
+            _evaluate, jobs, workers=workers, desc="heldout plans", unit="fold", quiet=quiet
         ):
             planned += part
         trials = with_ceilings(pd.DataFrame(planned), scenes)
@@ -156,8 +161,8 @@ def run(
              "training_participants": training[f.index], "held_out_demos": len(held[f.index])}
             for f in folds
         ]  # fmt: skip
-        mirrors = [list(c) for c in classes if len(c) > 1]
         (tmp / "folds.json").write_text(json.dumps(design, indent=1) + "\n")
+    mirrors = [list(c) for c in classes if len(c) > 1]
     result = report.build(trials, design, mode) | {"mirror_pairs": mirrors}
     report.write(result, trials, Path(reports_dir))
     return result

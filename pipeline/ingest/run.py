@@ -29,7 +29,8 @@ from pipeline.ingest.faults import CODES
 from pipeline.ingest.participant import ParticipantResult, ingest_participant
 from pipeline.ingest.results import read_participants
 from pipeline.ingest.source import ROOT_MARKER, DatasetSource, open_spec
-from pipeline.params import DataParams, IngestParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import DataParams, IngestParams
 from pipeline.provenance import stamped
 
 

@@ -22,180 +22,23 @@ the arm configuration error.
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import time
 from collections import Counter, defaultdict
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import pyarrow.compute as pc
 
-from pipeline import schemas, tables
-from pipeline.core import arm, metric
-from pipeline.core import layout_segmentation as ls
+from pipeline.core import metric
 from pipeline.core import rows as rw
 from pipeline.core.modes import quirks
 from pipeline.core.planner import Plan, plan, prepare
-from pipeline.dataset import BLOCK_NAMES
-from pipeline.demos import demo_trials, participant_layout_demos
 from pipeline.learning.selector import LearnedSelector
 from pipeline.models import TrainedModels
-from pipeline.segmented import human_of, segmented_demos, start_state
+from pipeline.plan.demos import Choices, TestDemo, test_demos, unmirror
 
 BASELINES = ("line", "majority", "random")
 METHODS = ("hlp", "hlp_learned", *BASELINES, "hlp_oracle", "hlp_oracle_options")
-Choices = tuple[tuple[str, int], ...]  # per row (gap | object, index)
-
-
-@dataclasses.dataclass(frozen=True)
-class TestDemo:
-    """A segmented demo as the evaluation plans and scores it.
-
-    Attributes:
-        scene: a two-row `taskspace.Scene` or a `layout.Layout` (mirrored for a left-hander
-            where the mode mirrors).
-        choices: per row what the person did; moved: every obstacle the person moved.
-        scene_key: the layout as placed (mirroring undone, mm), to find the same scene in
-            other participants' demos.
-        human, configs, interaction: two-row modes only: the reference metric's flags, the
-            person's keypoint configurations (rad), the interaction flags.
-    """
-
-    participant: str
-    trial: int
-    block: str
-    mirrored: bool
-    scene: object
-    lengths: arm.ArmLengths
-    config: np.ndarray
-    joints: dict
-    choices: Choices
-    moved: frozenset[int]
-    scene_key: tuple
-    human: metric.Human | None = None
-    configs: np.ndarray | None = None
-    interaction: str | None = None
-
-
-def scene_key(scene, mirrored: bool) -> tuple:
-    """The layout as placed, mirroring undone, to the millimetre."""
-    sign = -1.0 if mirrored else 1.0
-    target = scene.target_c[:2] if hasattr(scene, "target_c") else scene.target
-
-    def mm(xy):
-        return (round(sign * float(xy[0]) * 1000), round(float(xy[1]) * 1000))
-
-    obstacles = sorted((n, *mm(c[:2])) for n, c in zip(scene.names, scene.obstacles_c, strict=True))
-    return (tuple(obstacles), mm(target), mm(scene.start))
-
-
-def unmirror(scene, choices: Choices, mirrored: bool) -> Choices:
-    """Choices with gap indices as in the unmirrored scene (gaps run the other way along a
-    mirrored row); obstacles keep their index. Its own inverse."""
-    if not mirrored:
-        return choices
-    model = rw.row_model(scene, quirks("corrected"))
-    out = []
-    for r, (kind, index) in enumerate(choices):
-        if kind == "gap":
-            gaps = rw.row_elements(model, r)[0]
-            index = int(gaps[len(gaps) - 1 - int(np.flatnonzero(gaps == index)[0])])
-        out.append((kind, index))
-    return tuple(out)
-
-
-def _two_row_demos(ingest_dir, seg_dir, mode: str, participant: str):
-    keypoints = tables.read(
-        Path(seg_dir) / mode / "keypoints.parquet",
-        schemas.KEYPOINTS,
-        filters=[("participant", "=", participant)],
-    ).to_pylist()
-    configs = defaultdict(list)
-    for k in keypoints:
-        if k["k"] > 0:
-            configs[k["trial"]].append([k["theta_sh"], k["theta_el"]])
-    for demo, row in segmented_demos(ingest_dir, seg_dir, mode, participant):
-        scene = demo.inp.scene
-        lengths, config, joints = start_state(demo.inp, row)
-        human = human_of(row, scene)
-        mirrored = bool(quirks(mode).mirror_left_handed and demo.handedness == "left")
-        yield TestDemo(
-            participant=participant,
-            trial=demo.trial,
-            block="structured",
-            mirrored=mirrored,
-            scene=scene,
-            lengths=lengths,
-            config=config,
-            joints=joints,
-            choices=tuple(zip(human.decisions, human.elements, strict=True)),
-            moved=frozenset(int(i) for i in np.flatnonzero(human.object_flags)),
-            scene_key=scene_key(scene, mirrored),
-            human=human,
-            configs=np.array(configs[demo.trial]).reshape(-1, 2),
-            interaction=row["interaction"],
-        )
-
-
-def _layout_demos(ingest_dir, seg_dir, mode: str, participant: str):
-    demos = tables.read(
-        Path(seg_dir) / mode / "demos.parquet",
-        schemas.LAYOUT_DEMOS,
-        filters=[("participant", "=", participant)],
-    )
-    mine = set(demos.filter(pc.equal(demos["status"], "segmented"))["trial"].to_pylist())
-    trials = demo_trials(Path(ingest_dir), BLOCK_NAMES)
-    rows = [
-        r
-        for r in trials.filter(pc.equal(trials["participant"], participant)).to_pylist()
-        if r["trial"] in mine
-    ]
-    mirror = quirks(mode).mirror_left_handed
-    for demo in participant_layout_demos(Path(ingest_dir), participant, rows, mirror):
-        if demo.inp is None:
-            continue
-        seg = ls.segment(demo.inp)
-        scene = demo.inp.scene
-        lengths, config, joints = arm.start_state(
-            demo.inp.hand[0], demo.inp.shoulder[0], demo.inp.elbow[0], seg.lengths
-        )
-        mirrored = bool(mirror and demo.handedness == "left")
-        yield TestDemo(
-            participant=participant,
-            trial=demo.trial,
-            block=demo.block,
-            mirrored=mirrored,
-            scene=scene,
-            lengths=lengths,
-            config=config,
-            joints=joints,
-            choices=tuple(zip(seg.decisions, seg.elements, strict=True)),
-            moved=frozenset(seg.moved),
-            scene_key=scene_key(scene, mirrored),
-        )
-
-
-def test_demos(ingest_dir, seg_dir, mode: str, participants):
-    """Every segmented demo of `participants` in `mode`, as `TestDemo`s, in trial order.
-
-    A process keeps the latest participants' demos (`_participant_demos`): the select and
-    curve stages plan each participant in many tasks, and building a participant's demos
-    from the ingest tables (the general mode's segmenting them again) costs 0.3-1 s.
-    """
-    inputs = (Path(seg_dir) / mode / "demos.parquet", Path(ingest_dir) / "trials.parquet")
-    stamp = tuple((s.st_mtime_ns, s.st_size) for s in map(Path.stat, inputs))
-    for p in participants:
-        yield from _participant_demos(str(ingest_dir), str(seg_dir), mode, p, stamp)
-
-
-@functools.lru_cache(maxsize=32)
-def _participant_demos(ingest_dir: str, seg_dir: str, mode: str, participant: str, stamp):
-    """One participant's `TestDemo`s; `stamp` (the input tables' mtimes and sizes) keys the
-    cache, so a rewritten input is read again."""
-    demos = _layout_demos if quirks(mode).general_layout else _two_row_demos
-    return tuple(demos(ingest_dir, seg_dir, mode, participant))
 
 
 def score(demo: TestDemo, choices: Choices, moved) -> dict:
@@ -327,6 +170,81 @@ def _selector(selectors_dir, mode: str, fold: int, unseen: list[str]) -> Learned
     return LearnedSelector(Path(selectors_dir) / mode / f"fold_{fold}", mode, fold, unseen)
 
 
+Planned = dict[str, tuple[Choices, set, Plan | None]]  # method -> (choices, moved, plan)
+
+
+def _moved(choices: Choices) -> set[int]:
+    return {i for k, i in choices if k == "object"}
+
+
+def _baselines(demo: TestDemo, p: Plan, learned: Plan | None, selector, others: dict,
+               rng: np.random.Generator, q) -> Planned:  # fmt: skip
+    """The baselines and diagnostics of one demo, beside HLP's plan `p` (and the learned
+    selection's `learned`): the line rule, the majority of the others who did the scene,
+    random, and the oracles of the paper's candidates and of the selection's options."""
+    line = tuple(rw.line_plan(rw.row_model(demo.scene, q)))
+    plans: Planned = {"line": (line, line_moved(demo), None)}
+    if demo.scene_key in others:
+        vote = majority_plan(demo, others[demo.scene_key])
+        plans["majority"] = (vote, _moved(vote), None)
+    rand = random_plan(demo, rng)
+    plans["random"] = (rand, _moved(rand), None)
+    agree = row_agreements(demo, p.candidates)
+    best = p.candidates[int(np.argmax([np.mean(a) if a else 1.0 for a in agree]))]
+    oracle = tuple((e.kind, e.index) for e in best)
+    plans["hlp_oracle"] = (oracle, _moved(oracle), None)
+    if learned is not None:
+        opts = learned.options
+        agree = element_agreements(demo, opts.rows)
+        if selector.wide:
+            index = tuple(int(np.argmax(a)) for a in agree)
+        else:
+            per_path = [
+                np.mean([agree[r][i] for r, i in enumerate(path)]) if path else 1.0
+                for path in opts.paper_paths
+            ]
+            index = opts.paper_paths[int(np.argmax(per_path))]
+        oracle = tuple((e.kind, e.index) for e in opts.path(index))
+        plans["hlp_oracle_options"] = (oracle, _moved(oracle), None)
+    return plans
+
+
+def _row(demo: TestDemo, mode: str, fold: int, method: str, choices: Choices, moved,
+         planned: Plan | None, seconds: float, q) -> dict:  # fmt: skip
+    """One (trial, method) row of the evaluation: the plan scored against the person."""
+    scored = score(demo, choices, moved)
+    row = {
+        "participant": demo.participant,
+        "trial": demo.trial,
+        "mode": mode,
+        "block": demo.block,
+        "fold": fold,
+        "method": method,
+        "rows": len(demo.choices),
+        "human": " > ".join(_label(demo.scene, *c) for c in demo.choices),
+        "plan": " > ".join(_label(demo.scene, *c) for c in choices),
+        **{k: v for k, v in scored.items() if not k.startswith("_")},
+    }
+    if planned is not None:
+        row |= {
+            "candidate_paths": planned.candidate_paths,
+            "collision": planned.collision,
+            "ood_rows": len(planned.ood_rows),
+            "plan_seconds": seconds,
+        }
+    if demo.human is not None:
+        row |= (
+            _two_row_columns(demo, planned, q, scored)
+            if planned
+            else {
+                "s_hlp": scored["s_hlp"],
+                "s_hlp_paper": scored["s_hlp"],
+                "interaction": demo.interaction,
+            }
+        )
+    return row
+
+
 def evaluate_fold(
     ingest_dir: str,
     seg_dir: str,
@@ -360,83 +278,23 @@ def evaluate_fold(
         prepared = prepare(demo.scene, models, q)
         shared = time.perf_counter() - t0
         p = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q, prepared=prepared)
-        seconds = time.perf_counter() - t0
-        plans: dict[str, tuple[Choices, set, Plan | None]] = {
-            "hlp": (_choices_of(p), set(p.moved), p)
-        }
+        seconds = {"hlp": time.perf_counter() - t0}
+        plans: Planned = {"hlp": (_choices_of(p), set(p.moved), p)}
+        learned = None
         if selector is not None:
             t0 = time.perf_counter()
             learned = plan(demo.scene, models, demo.lengths, demo.config, demo.joints, q,
                            selector=selector, prepared=prepared)  # fmt: skip
-            seconds_learned = shared + time.perf_counter() - t0
+            seconds["hlp_learned"] = shared + time.perf_counter() - t0
             plans["hlp_learned"] = (_choices_of(learned), set(learned.moved), learned)
             if on_learned is not None:
                 on_learned(demo, learned, selector)
         if q.paper_metric:
-            plans["line"] = (
-                tuple(rw.line_plan(rw.row_model(demo.scene, q))),
-                line_moved(demo),
-                None,
-            )
-            if demo.scene_key in others:
-                vote = majority_plan(demo, others[demo.scene_key])
-                plans["majority"] = (vote, {i for k, i in vote if k == "object"}, None)
             rng = np.random.default_rng([seed, fold, int(demo.participant[4:]), demo.trial])
-            rand = random_plan(demo, rng)
-            plans["random"] = (rand, {i for k, i in rand if k == "object"}, None)
-            agree = row_agreements(demo, p.candidates)
-            best = p.candidates[int(np.argmax([np.mean(a) if a else 1.0 for a in agree]))]
-            oracle = tuple((e.kind, e.index) for e in best)
-            plans["hlp_oracle"] = (oracle, {i for k, i in oracle if k == "object"}, None)
-            if selector is not None:
-                opts = learned.options
-                agree = element_agreements(demo, opts.rows)
-                if selector.wide:
-                    index = tuple(int(np.argmax(a)) for a in agree)
-                else:
-                    per_path = [
-                        np.mean([agree[r][i] for r, i in enumerate(p)]) if p else 1.0
-                        for p in opts.paper_paths
-                    ]
-                    index = opts.paper_paths[int(np.argmax(per_path))]
-                oracle = tuple((e.kind, e.index) for e in opts.path(index))
-                plans["hlp_oracle_options"] = (
-                    oracle,
-                    {i for k, i in oracle if k == "object"},
-                    None,
-                )
+            plans |= _baselines(demo, p, learned, selector, others, rng, q)
         for method, (choices, moved, planned) in plans.items():
-            scored = score(demo, choices, moved)
-            row = {
-                "participant": demo.participant,
-                "trial": demo.trial,
-                "mode": mode,
-                "block": demo.block,
-                "fold": fold,
-                "method": method,
-                "rows": len(demo.choices),
-                "human": " > ".join(_label(demo.scene, *c) for c in demo.choices),
-                "plan": " > ".join(_label(demo.scene, *c) for c in choices),
-                **{k: v for k, v in scored.items() if not k.startswith("_")},
-            }
-            if planned is not None:
-                row |= {
-                    "candidate_paths": planned.candidate_paths,
-                    "collision": planned.collision,
-                    "ood_rows": len(planned.ood_rows),
-                    "plan_seconds": seconds_learned if method == "hlp_learned" else seconds,
-                }
-            if demo.human is not None:
-                row |= (
-                    _two_row_columns(demo, planned, q, scored)
-                    if planned
-                    else {
-                        "s_hlp": scored["s_hlp"],
-                        "s_hlp_paper": scored["s_hlp"],
-                        "interaction": demo.interaction,
-                    }
-                )
-            out.append(row)
+            timing = seconds.get(method, seconds["hlp"])
+            out.append(_row(demo, mode, fold, method, choices, moved, planned, timing, q))
     return out
 
 

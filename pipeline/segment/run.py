@@ -32,7 +32,8 @@ from pipeline.demos import (
     participant_layout_demos,
     participant_tables,
 )
-from pipeline.params import SegmentParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import SegmentParams
 from pipeline.provenance import stamped
 from pipeline.segment.tables import add_demo, add_layout_demo, new_tables
 

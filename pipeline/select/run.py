@@ -23,7 +23,8 @@ from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
 from pipeline.learning import selector as S
-from pipeline.params import SelectParams, TrainParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import SelectParams, TrainParams
 from pipeline.plan.candidates import group_candidates, write_candidates
 from pipeline.provenance import stamped
 from pipeline.splits import fold_participants, read_splits

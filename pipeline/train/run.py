@@ -23,7 +23,8 @@ from pipeline import parallel, schemas, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
 from pipeline.learning.fold import TABLES, fold_fits, fold_inputs, run_fit, save_fold
-from pipeline.params import SegmentParams, TrainParams, overrides, read
+from pipeline.paramfile import overrides, read
+from pipeline.params import SegmentParams, TrainParams
 from pipeline.provenance import stamped
 from pipeline.splits import fold_participants, make_splits
 
