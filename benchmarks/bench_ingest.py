@@ -92,6 +92,7 @@ def documents_floor(source: Path) -> float:
     from pipeline import mcap_io
     from pipeline.dataset import BODIES
     from pipeline.display import COLORS
+    from pipeline.ingest import assemble as A
     from pipeline.ingest import foxglove
     from pipeline.ingest import participant as P
     from pipeline.ingest.csvfast import parse_many
@@ -107,7 +108,7 @@ def documents_floor(source: Path) -> float:
             continue
         files = [(stem, f) for tf in pending for stem, f in tf.tracks.items()]
         batch = parse_many([f for _, f in files], P.POSE_TEXT, P.POSE_TEXT.names)
-        pose = P._PoseArrays(batch)
+        pose = A._PoseArrays(batch)
         keys = [BODIES[stem] for stem, _ in files]
         parts = [x if isinstance(x, tuple) else None for x in batch.parts]
         t0 = time.perf_counter()

@@ -230,13 +230,17 @@ def test_out_through_a_symlink_writes_behind_the_link(small_tree, tmp_path):
 
 def test_a_damaged_cache_record_is_redone_with_a_warning(tmp_path, capsys):
     store = cache.ResultCache(tmp_path)
-    store.put("s1", "hlp", "k", {"row": {}, "points": []})
-    path = tmp_path / "s1_hlp_k.json"
-    assert store.get("s1", "hlp", "k") is None
+    store.put("k", {"row": {}, "points": []})  # not the shape a run writes
+    path = tmp_path / "k.json"
+    assert store.get("k") is None
     assert "damaged" in capsys.readouterr().err and not path.exists()
     path.write_text('{"row": ')
-    assert store.get("s1", "hlp", "k") is None
+    assert store.get("k") is None
     assert str(path) in capsys.readouterr().err
+    store.put("k2", {"row": None})  # a check with nothing to run: kept
+    assert store.get("k2") == {"key": "k2", "row": None}
+    (tmp_path / "k3.json").write_bytes((tmp_path / "k2.json").read_bytes())  # another's record
+    assert store.get("k3") is None and "is the record of key 'k2'" in capsys.readouterr().err
 
 
 def test_deploy_workers_leave_no_temporary_folder(sample_models):
