@@ -56,30 +56,40 @@ def moving_direction(scene: ts.Scene, index: int, final_xy: np.ndarray, nearest:
     return g.BLOCKS[int(np.argmin(g.rect_distance(blocks, final[None, :])))], False
 
 
+def direction_example(
+    scene, index: int, final_xy, approach_direction: str, free: np.ndarray, nearest: bool
+) -> DirectionExample:
+    """Cd's example of obstacle `index` of a two-row scene or a layout: its free fractions
+    `free`, the hand's approach direction, the direction to the target and the block it was
+    moved to (`moving_direction`)."""
+    label, hit = moving_direction(scene, index, final_xy, nearest)
+    return DirectionExample(
+        obj=scene.names[index],
+        free=free,
+        hand_dir=approach_direction,
+        target_dir=g.dir8(scene.obstacles_bl[index, :2], scene.target_bl[:2]) or "none",
+        label=label,
+        overlaps_any_block=hit,
+    )
+
+
 def direction_examples(
     seg: Segmentation, scene: ts.Scene, final_positions: dict, quirks: Quirks
 ) -> list[DirectionExample]:
     """Cd (§6.3): one example per moved obstacle, in file order."""
     out = []
-    target_corner = scene.target_bl[:2]
     for index, name in enumerate(scene.names):
         if name not in seg.moved:
             continue
         row = 1 if index < 3 else 2
         approach = next(k for k in seg.keypoints if k.kind == "approach" and k.row == row)
-        label, hit = moving_direction(
-            scene, index, final_positions[name], quirks.nearest_block_label
-        )
+        free = ts.direction_free(scene, index)
         out.append(
-            DirectionExample(
-                obj=name,
-                free=ts.direction_free(scene, index),
-                hand_dir=approach.direction,
-                target_dir=g.dir8(scene.obstacles_bl[index, :2], target_corner) or "none",
-                label=label,
-                overlaps_any_block=hit,
+            direction_example(
+                scene, index, final_positions[name], approach.direction, free,
+                quirks.nearest_block_label,
             )
-        )
+        )  # fmt: skip
     return out
 
 

@@ -230,22 +230,14 @@ def direction_examples(seg: LayoutSegmentation, scene: lay.Layout, final_positio
     """Cd: one example per row obstacle moved (corrected mode's labels: the nearest block
     when the final position overlaps none)."""
     out = []
-    target_corner = scene.target_bl[:2]
     for r, (d, k) in enumerate(zip(seg.decisions, seg.elements, strict=True)):
         if d != "object":
             continue
         name = scene.names[k]
         approach = next(p for p in seg.keypoints if p.kind == "approach" and p.row == r + 1)
-        label, hit = ex.moving_direction(scene, k, final_positions[name], True)
+        free = lay.direction_free(scene, k)
         out.append(
-            ex.DirectionExample(
-                obj=name,
-                free=lay.direction_free(scene, k),
-                hand_dir=approach.direction,
-                target_dir=g.dir8(scene.obstacles_bl[k, :2], target_corner) or "none",
-                label=label,
-                overlaps_any_block=hit,
-            )
+            ex.direction_example(scene, k, final_positions[name], approach.direction, free, True)
         )
     return out
 

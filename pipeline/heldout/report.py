@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.atomic import atomic_file
-from pipeline.plan.heldout import CEILING, METHODS
+from pipeline.plan.heldout import CEILING, METHODS, table
 from pipeline.provenance import stamped, versions
 
 BOOTSTRAP, SEED = 10_000, 0
@@ -117,16 +117,8 @@ def markdown(result: dict) -> str:
         "did are not counted). Means over the test trials; the interval is a 95% bootstrap "
         "over scenes.",
         "",
-        "| | s_HLP | 95% interval |",
-        "|---|---|---|",
+        *table(result),
     ]
-    for m, text in METHODS.items():
-        if m in result["methods"]:
-            r = result["methods"][m]
-            lines.append(f"| {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |")
-    for c, text in CEILING.items():
-        r = result["ceiling"][c]
-        lines.append(f"| ceiling: {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |")
     if g is not None:
         lines += [
             "",

@@ -81,6 +81,28 @@ def unmirror(scene, choices: Choices, mirrored: bool) -> Choices:
     return tuple(out)
 
 
+def _test_demo(participant: str, demo, block: str, mirrored: bool, start, choices, moved,
+               **two_row) -> TestDemo:  # fmt: skip
+    """A demo of either model as the harness plans it: `start` is (lengths, config, joints);
+    `two_row` the two-row modes' extra facts (human, configs, interaction)."""
+    lengths, config, joints = start
+    scene = demo.inp.scene
+    return TestDemo(
+        participant=participant,
+        trial=demo.trial,
+        block=block,
+        mirrored=mirrored,
+        scene=scene,
+        lengths=lengths,
+        config=config,
+        joints=joints,
+        choices=tuple(choices),
+        moved=frozenset(moved),
+        scene_key=scene_key(scene, mirrored),
+        **two_row,
+    )
+
+
 def _two_row_demos(ingest_dir, seg_dir, mode: str, participant: str):
     keypoints = tables.read(
         Path(seg_dir) / mode / "keypoints.parquet",
@@ -92,22 +114,15 @@ def _two_row_demos(ingest_dir, seg_dir, mode: str, participant: str):
         if k["k"] > 0:
             configs[k["trial"]].append([k["theta_sh"], k["theta_el"]])
     for demo, row in segmented_demos(ingest_dir, seg_dir, mode, participant):
-        scene = demo.inp.scene
-        lengths, config, joints = start_state(demo.inp, row)
-        human = human_of(row, scene)
-        mirrored = bool(quirks(mode).mirror_left_handed and demo.handedness == "left")
-        yield TestDemo(
-            participant=participant,
-            trial=demo.trial,
-            block="structured",
-            mirrored=mirrored,
-            scene=scene,
-            lengths=lengths,
-            config=config,
-            joints=joints,
-            choices=tuple(zip(human.decisions, human.elements, strict=True)),
-            moved=frozenset(int(i) for i in np.flatnonzero(human.object_flags)),
-            scene_key=scene_key(scene, mirrored),
+        human = human_of(row, demo.inp.scene)
+        yield _test_demo(
+            participant,
+            demo,
+            "structured",
+            bool(quirks(mode).mirror_left_handed and demo.handedness == "left"),
+            start_state(demo.inp, row),
+            zip(human.decisions, human.elements, strict=True),
+            (int(i) for i in np.flatnonzero(human.object_flags)),
             human=human,
             configs=np.array(configs[demo.trial]).reshape(-1, 2),
             interaction=row["interaction"],
@@ -132,23 +147,17 @@ def _layout_demos(ingest_dir, seg_dir, mode: str, participant: str):
         if demo.inp is None:
             continue
         seg = ls.segment(demo.inp)
-        scene = demo.inp.scene
-        lengths, config, joints = arm.start_state(
+        start = arm.start_state(
             demo.inp.hand[0], demo.inp.shoulder[0], demo.inp.elbow[0], seg.lengths
         )
-        mirrored = bool(mirror and demo.handedness == "left")
-        yield TestDemo(
-            participant=participant,
-            trial=demo.trial,
-            block=demo.block,
-            mirrored=mirrored,
-            scene=scene,
-            lengths=lengths,
-            config=config,
-            joints=joints,
-            choices=tuple(zip(seg.decisions, seg.elements, strict=True)),
-            moved=frozenset(seg.moved),
-            scene_key=scene_key(scene, mirrored),
+        yield _test_demo(
+            participant,
+            demo,
+            demo.block,
+            bool(mirror and demo.handedness == "left"),
+            start,
+            zip(seg.decisions, seg.elements, strict=True),
+            seg.moved,
         )
 
 

@@ -16,6 +16,17 @@ CEILING = {
 }
 
 
+def table(result: dict) -> list[str]:
+    """The methods and the ceiling, each with its interval, as a Markdown table."""
+    lines = ["| | s_HLP | 95% interval |", "|---|---|---|"]
+    entries = [(text, result["methods"].get(m)) for m, text in METHODS.items()]
+    entries += [(f"ceiling: {text}", result["ceiling"].get(c)) for c, text in CEILING.items()]
+    for text, r in entries:
+        if r is not None:
+            lines.append(f"| {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |")
+    return lines
+
+
 def section(result: dict) -> list[str]:
     """The protocol's headline as a section of another report (Table I, the baselines)."""
     lines = [
@@ -25,19 +36,8 @@ def section(result: dict) -> list[str]:
         f"`{result['mode']}`, {result['trials']} test trials on {result['scenes']} shared "
         "scenes; 95% intervals over scenes.",
         "",
-        "| | s_HLP | 95% interval |",
-        "|---|---|---|",
+        *table(result),
     ]
-    for m, text in METHODS.items():
-        if m in result["methods"]:
-            r = result["methods"][m]
-            lines.append(f"| {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |")
-    for c, text in CEILING.items():
-        if c in result["ceiling"]:
-            r = result["ceiling"][c]
-            lines.append(
-                f"| ceiling: {text} | {r['s_hlp']:.3f} | {r['ci'][0]:.3f}-{r['ci'][1]:.3f} |"
-            )
     g, ci = result.get("gap_closed"), result.get("gap_closed_ci")
     if g is not None:
         lines += [
