@@ -33,7 +33,6 @@ stages:
     - data/ingested/objects.parquet
     - data/ingested/interactions.parquet
     - data/ingested/mcap
-    - logs/ingest.rrd
     - data/ingested/report.json:
         cache: false
     metrics:
@@ -79,7 +78,6 @@ stages:
     - data/segmented/reference
     - data/segmented/corrected
     - data/segmented/general
-    - logs/segment.rrd
     - data/segmented/report.json:
         cache: false
     metrics:
@@ -122,7 +120,6 @@ stages:
     - segment.modes
     outs:
     - models
-    - logs/train.rrd
   select:
     cmd: hlp select --ingest data/ingested --segmented data/segmented --models models --out selectors
     deps:
@@ -353,7 +350,6 @@ stages:
     - evaluate
     outs:
     - data/evaluated
-    - logs/evaluate.rrd
     - reports/s_hlp_by_participant.png:
         cache: false
     - reports/s_hlp_vs_object_rate.png:
@@ -459,11 +455,6 @@ stages:
     params:
     - deploy
     outs:
-    - data/deployed
-    - logs/deploy.rrd
-    - data/deploy_cache:
-        persist: true
-        cache: false
     - reports/robot.md:
         cache: false
     - reports/robot_success.png:

@@ -393,7 +393,6 @@ def _eval_fields() -> list[pa.Field]:
         "config_sq_error_sh": "rad^2",
         "config_sq_error_el": "rad^2",
         "collision": "1",
-        "plan_seconds": "s",
     }
     return [
         *_key_fields(),
@@ -432,6 +431,9 @@ def _general_fields() -> list[pa.Field]:
 # trials.parquet): the two-row modes on the structured block (Table I), and the general
 # mode on every block beside its two baselines (reports/generalisation.md).
 EVAL_TRIALS = pa.schema(_eval_fields())
+# The planner's time of a trial: measured in memory for reports/timings/, never written into
+# the evaluated trials (a rerun must give the same bytes).
+PLAN_SECONDS = _f("plan_seconds", pa.float64(), unit="s", doc="the planner's wall time")
 
 # One row per robot scene and method (hlp deploy, data/deployed/results.parquet).
 DEPLOY_RUNS = pa.schema(

@@ -94,7 +94,13 @@ def _settings(report: dict) -> list[str]:
         "simulation steps a run); it "
         "stops when its kept sequence (the cheapest it has) is a clean success, and every "
         "verdict is that kept sequence's. Effort is counted in simulation steps (the same on "
-        "any machine); CPU seconds are this machine's, beside them.",
+        "any machine); CPU seconds are this machine's, beside them"
+        + (
+            " (in a smoke run, whose report every `dvc repro` rewrites, they are left out: "
+            "reports/timings/deploy_cpu.json)."
+            if report["run"] == "smoke"
+            else "."
+        ),
         "",
         *[f"- {k.replace('_', ' ')}: {v}" for k, v in report["definitions"].items()],
     ]
@@ -120,7 +126,7 @@ def _table(report: dict) -> list[str]:
                 f"{_pct(r['clean_success_rate'], r['clean_success_ci'])} | "
                 f"{_pct(r['strict_success_rate'], r['strict_success_ci'])} | "
                 f"{_pct(r['success_rate'], r['success_ci'])} | {_pct(paper.get('success'))} | "
-                f"{_num(r['steps_to_clean_mean'])} | {_num(r['cpu_s_clean_mean'], '{:.2f}')} | "
+                f"{_num(r['steps_to_clean_mean'])} | {_num(r.get('cpu_s_clean_mean'), '{:.2f}')} | "
                 f"{_num(paper.get('total_s'), '{:.2f}')} |"
             )
     return lines
@@ -176,7 +182,7 @@ def _speed(report: dict) -> list[str]:
         lines.append(
             f"| {SHORT.get(c, c)} | {s['scenes']} | {_ratio(s)} | {_p(s['p'])} | "
             f"{_p(s.get('holm_p'))} | {faster} | {_ratio(r['speed_censored'])} | "
-            f"{_ratio(r['cpu_both_solved'])} |"
+            f"{_ratio(r.get('cpu_both_solved'))} |"
         )
     return lines
 
@@ -193,7 +199,8 @@ def _claims(report: dict) -> list[str]:
         f" points; one-sided t-test p {_p(s['p'])}, Holm {_p(s['holm_p'])}).",
         f"- {t['claim']}: **{t['verdict']}** (measured {_ratio(t)} over {t['runs_a']} and "
         f"{t['runs_b']} clean runs; one-sided bootstrap p {_p(t['p'])}, Holm {_p(t['holm_p'])}; "
-        f"in CPU seconds, init included, {_ratio(t['cpu'])}). The paper's: 1.56 / 17.88 = 0.09.",
+        f"in CPU seconds, init included, {_ratio(t.get('cpu'))}). "
+        "The paper's: 1.56 / 17.88 = 0.09.",
     ]
 
 

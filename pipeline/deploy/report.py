@@ -260,6 +260,17 @@ def build(records: pd.DataFrame, meta: dict) -> dict:
     }
 
 
+def without_cpu(value):
+    """`value` (robot.json's parts) with every CPU-second figure left out: a smoke run's
+    report is tracked, and a rerun must give its bytes again (the figures go to
+    reports/timings/deploy.json)."""
+    if isinstance(value, dict):
+        return {k: without_cpu(v) for k, v in value.items() if "cpu" not in k}
+    if isinstance(value, list):
+        return [without_cpu(v) for v in value]
+    return value
+
+
 def metrics(result: dict) -> dict:
     """`dvc metrics show`: each method's clean-success share per condition, with n."""
     out = {"run": result["run"]}

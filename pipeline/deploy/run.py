@@ -160,6 +160,9 @@ def write_reports(table: pa.Table, meta: dict, reports_dir: Path) -> dict:
     """robot.json, robot.md, robot_metrics.json, robot_anytime.csv/.png and robot_success.png
     from the records alone."""
     result = report.build(table.to_pandas(), meta)
+    if result["run"] == "smoke":  # tracked and rewritten by every `dvc repro`: no CPU figures
+        timings.write(reports_dir, "deploy_cpu", {"sweep_cpu_s": result["sweep_cpu_s"]})
+        result = report.without_cpu(result)
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "robot.json") as tmp:
         tmp.write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")

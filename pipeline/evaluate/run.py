@@ -88,7 +88,9 @@ def run(
             df[df["mode"] == "general"], demos.to_pandas(), test
         )
     with atomic_dir(out_dir, "evaluate") as tmp:
-        pq.write_table(table, tmp / "trials.parquet")
+        trials_table = table.drop_columns([schemas.PLAN_SECONDS.name])
+        schemas.validate(trials_table, schemas.EVAL_TRIALS, "evaluated trials")
+        pq.write_table(trials_table, tmp / "trials.parquet")
     reports_dir = Path(reports_dir)
     if table_modes:
         write_reports(report, paper_rule, table_modes, reports_dir)
