@@ -39,8 +39,10 @@ def flatten(data, prefix: str = "") -> Iterator[tuple[str, object]]:
         yield prefix, data
 
 
-def headline(name: str, data: dict) -> dict[str, object]:
-    """The numbers of one file that `check` compares."""
+def headline(name: str, data) -> dict[str, object]:
+    """The numbers of one file that `check` compares (a JSON object, or HlpError)."""
+    if not isinstance(data, dict):
+        raise HlpError(f"{name}: a JSON {type(data).__name__}, expected an object of numbers")
     if name.endswith("table1.json"):
         data = {
             mode: {k: r[k] for k in TABLE1_KEYS if k in r}
@@ -59,7 +61,8 @@ def compare(committed: dict, reproduced: dict, tolerance: float) -> list[dict]:
             holds, diff = False, None
         elif _number(a) and _number(b) and not (isinstance(a, int) and isinstance(b, int)):
             diff = abs(float(a) - float(b))
-            holds = diff <= tolerance or (math.isnan(a) and math.isnan(b))
+            # a difference of `tolerance` at the reports' decimals holds (float noise aside)
+            holds = diff <= tolerance * (1 + 1e-9) + 1e-12 or (math.isnan(a) and math.isnan(b))
         else:
             holds, diff = a == b, None if a == b else "≠"
         rows.append({"key": key, "committed": a, "reproduced": b, "diff": diff, "holds": holds})
@@ -101,6 +104,10 @@ def _json(name, text: str | None) -> dict:
 
 def check(against: str, tolerance: float, repo: Path, files=FILES) -> list[dict]:
     """Every headline number of `files` in `repo` against `against`; rows with their file."""
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise HlpError(f"--tolerance {tolerance}: expected a finite number >= 0")
+    if not repo.is_dir():
+        raise HlpError(f"--repo {repo}: not a folder (a checkout holding reports/)")
     rows = []
     for name in files:
         path = repo / name
@@ -114,8 +121,6 @@ def check(against: str, tolerance: float, repo: Path, files=FILES) -> list[dict]
 
 def main(args) -> int:
     """`hlp` check: its options are declared in `pipeline/stages.py`."""
-    from pathlib import Path
-
     rows = check(args.against, args.tolerance, Path(args.repo))
     differ = [r for r in rows if not r["holds"]]
     for r in differ if not args.all else rows:

@@ -166,9 +166,15 @@ def main(args) -> int:
     for path in map(Path, args.paths):
         if not path.exists():
             raise SourceError(f"{path} does not exist; expected an .mcap file or a folder of them")
-        files += sorted(path.rglob("*.mcap")) if path.is_dir() else [path]
+        found = sorted(p for p in path.rglob("*.mcap") if p.is_file()) if path.is_dir() else [path]
+        files += found
     if not files:
         raise SourceError(f"no .mcap files under {' '.join(args.paths)}")
+    if args.every < 1 or args.full < 0 or args.workers < 1:
+        raise SourceError(
+            f"--every {args.every}, --full {args.full}, --workers {args.workers}: expected "
+            "--every >= 1, --full >= 0 and --workers >= 1"
+        )
     jobs = [(str(f), 1 if i < args.full else args.every) for i, f in enumerate(files)]
     bad = messages = 0
     for (path, _), (n, problems) in run_tasks(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -97,6 +98,10 @@ def test_info_episodes_and_tasks_follow_the_format(exported, sample_ingest, samp
     for _, s in splits.iterrows():
         mine = episodes[episodes["participant"] == s["participant"]]
         assert (mine[f"fold_{s['fold']}"] == s["role"]).all()
+    outcomes = ok.to_pandas().set_index(["participant", "trial"])["outcome"]
+    keys = list(zip(episodes["participant"], episodes["trial"], strict=True))
+    want = outcomes.loc[keys] == "Success"
+    assert episodes["success"].tolist() == want.tolist() and 0 < want.sum() < len(want)
     tasks = pd.read_parquet(exported / "meta" / "tasks.parquet")
     assert info["total_tasks"] == len(tasks)
     row = episodes[(episodes["participant"] == "sub_01") & (episodes["trial"] == 25)].iloc[0]
@@ -121,7 +126,10 @@ def test_every_frame_round_trips_against_the_parquet_tables(exported, sample_ing
         _check_poses(np.stack(rows["observation.environment_state"]), want["env"])
         present = ~np.isnan(want["env"]).any(axis=2)
         assert np.array_equal(np.stack(rows["observation.objects_present"]), present)
-        assert np.array_equal(rows["vr_time"].to_numpy(), want["time"])
+        vr_time_us = rows["vr_time_us"].to_numpy()
+        assert np.array_equal(vr_time_us, np.round(want["time"] * 1e6).astype(np.int64))
+        trial_time = rows["trial_time"].to_numpy().astype(np.float64)
+        assert np.abs(trial_time - (want["time"] - want["time"][0])).max() < 4e-6
         assert np.array_equal(rows["timestamp"], (np.arange(ep["length"]) / 90).astype(np.float32))
         action = np.stack(rows["action"])
         assert np.array_equal(action[:-1], state[1:, :7])
@@ -133,7 +141,8 @@ def test_interaction_flags_follow_the_interaction_log(exported, sample_ingest):
     episodes = pd.read_parquet(exported / lerobot.EPISODES_FILE)
     ep = episodes[(episodes["participant"] == "sub_01") & (episodes["trial"] == 25)].iloc[0]
     rows = data.iloc[ep["dataset_from_index"] : ep["dataset_to_index"]]
-    time = rows["vr_time"].to_numpy()
+    time = _expected(sample_ingest, "sub_01", 25)["time"]
+    assert np.array_equal(rows["vr_time_us"].to_numpy(), np.round(time * 1e6).astype(np.int64))
     flags = np.stack(rows["interaction"])
     events = ingested.interactions(sample_ingest, "sub_01").to_pandas()
     events = events[events["trial"] == 25]
@@ -204,3 +213,17 @@ def test_export_refuses_a_folder_that_is_not_its_own(sample_ingest, tmp_path, ca
         main(["export", "lerobot", "--in", str(sample_ingest), "--out", str(tmp_path / "x")]) == 2
     )
     assert "not an output of `hlp export`" in capsys.readouterr().err
+
+
+def test_export_refuses_splits_of_others(sample_ingest, sample_models, tmp_path, capsys):
+    splits = pq.read_table(sample_models / "splits.parquet")
+    renamed = pc.binary_join_element_wise("sub_", splits["participant"], "_elsewhere", "")
+    other = tmp_path / "models"
+    other.mkdir()
+    i = splits.schema.get_field_index("participant")
+    pq.write_table(splits.set_column(i, splits.schema.field(i), renamed), other / "splits.parquet")
+    shutil.copy(sample_models / ".hlp-output.json", other)
+    argv = ["export", "lerobot", "--in", str(sample_ingest), "--out", str(tmp_path / "d")]
+    assert main([*argv, "--splits", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "--splits: none of its participants" in err and not (tmp_path / "d").exists()

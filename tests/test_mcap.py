@@ -241,6 +241,12 @@ def test_check_mcap_reports_an_unreadable_file_and_refuses_a_missing_path(tmp_pa
     assert "1 of 2 files" in captured.err
     assert main(["check-mcap", str(tmp_path / "nowhere")]) == 2
     assert "nowhere does not exist" in capsys.readouterr().err
+    (tmp_path / "cut.mcap").unlink()
+    (tmp_path / "folder.mcap").mkdir()  # a folder named like a file is not read as one
+    assert main(["check-mcap", str(tmp_path), "--workers", "1", "--quiet"]) == 0
+    for bad in (["--every", "0"], ["--full", "-1"], ["--workers", "0"]):
+        assert main(["check-mcap", str(tmp_path), *bad]) == 2
+        assert "expected" in capsys.readouterr().err
 
 
 @given(

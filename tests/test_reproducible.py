@@ -15,6 +15,7 @@ import pytest
 
 from pipeline import check
 from pipeline.core import exact
+from pipeline.errors import HlpError
 from pipeline.provenance import versions
 
 # Every optional dispatch target numpy may pick on x86-64 (unsupported ones are ignored),
@@ -94,6 +95,23 @@ def test_check_compares_headline_numbers(tmp_path):
     (reproduced / "robot_metrics.json").write_text(json.dumps({"trials": 1903}))
     rows = check.check(str(tmp_path / "committed"), 0.001, tmp_path / "run", files)
     assert {r["key"] for r in rows if not r["holds"]} == {"trials", "generalisation_1.hlp"}
+
+
+def test_check_holds_a_difference_of_exactly_the_tolerance_and_refuses_bad_input(tmp_path):
+    for name, s in (("a", 0.637), ("b", 0.638)):
+        (tmp_path / name / "reports").mkdir(parents=True)
+        (tmp_path / name / "reports" / "x.json").write_text(json.dumps({"s": s}))
+    files = ("reports/x.json",)
+    assert check.check(str(tmp_path / "a"), 0.001, tmp_path / "b", files)[0]["holds"]
+    assert not check.check(str(tmp_path / "a"), 0.0009, tmp_path / "b", files)[0]["holds"]
+    for tolerance in (float("nan"), float("inf"), -0.001):
+        with pytest.raises(HlpError, match="--tolerance"):
+            check.check(str(tmp_path / "a"), tolerance, tmp_path / "b", files)
+    with pytest.raises(HlpError, match=r"--repo .* not a folder"):
+        check.check(str(tmp_path / "a"), 0.001, tmp_path / "b" / "reports" / "x.json", files)
+    (tmp_path / "b" / "reports" / "x.json").write_text("[0.638]")
+    with pytest.raises(HlpError, match=r"x\.json: a JSON list, expected an object"):
+        check.check(str(tmp_path / "a"), 0.001, tmp_path / "b", files)
 
 
 def test_check_names_a_missing_reference(tmp_path):

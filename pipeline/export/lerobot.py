@@ -9,16 +9,20 @@ the MCAP copies and the recordings); a body's quaternions keep one sign along an
     observation.environment_state  float32 (49,) the target and the six obstacles; 0 where the
                                    object is absent
     observation.objects_present    bool (7,) which of those objects has a sample this frame
-    action                         float32 (6,) the next frame's hand pose (the last frame:
+    action                         float32 (7,) the next frame's hand pose (the last frame:
                                    its own)
     interaction                    bool (4,) an interaction-log event of each type
                                    (PickedUp, Pushed, LeftGate, RightGate) is under way
-    vr_time                        float64 (1,) VR session time [s]; `timestamp` is
-                                   frame_index / 90 as the format requires
-Per episode (meta/episodes): participant, trial, block, trial_type, outcome, handedness,
-shared_trial and, given the train stage's splits, `fold_<k>` = 'train' | 'test' for each
-cross-participant fold, so a split can be made from the dataset alone. Tasks: the block and
-the outcome. The layout, info.json and stats follow LeRobot's v3.0 code (`lerobot` 0.4.4):
+    vr_time_us                     int64 (1,) VR session time [us]: the recording's clock (four
+                                   decimals of a second) exactly, through any conversion
+    trial_time                     float32 (1,) seconds since the trial's first sample (float32
+                                   rounds it by under 4 us in a trial shorter than 64 s);
+                                   `timestamp` is frame_index / 90 as the format requires
+Per episode (meta/episodes): participant, trial, block, trial_type, outcome, `success` (the
+outcome is Success, so failed trials are filtered in one line), handedness, shared_trial and,
+given the train stage's splits, `fold_<k>` = 'train' | 'test' for each cross-participant fold,
+so a split can be made from the dataset alone. Tasks: the block and the outcome. The layout,
+info.json and stats follow LeRobot's v3.0 code (`lerobot` 0.4.4):
 meta/info.json, meta/stats.json, meta/tasks.parquet, meta/episodes/chunk-000/file-000.parquet,
 data/chunk-000/file-NNN.parquet.
 """
@@ -39,6 +43,7 @@ from pipeline import ingested
 from pipeline.atomic import atomic_dir, claims
 from pipeline.dataset import OBJECTS, POSE_FIELDS, SAMPLE_RATE_HZ, TRACKERS
 from pipeline.display import display_quaternions, to_display
+from pipeline.errors import InputError
 from pipeline.parallel import run_tasks
 
 CODEBASE_VERSION = "v3.0"
@@ -70,7 +75,8 @@ FEATURES: dict[str, dict] = {
     "observation.objects_present": {"dtype": "bool", "shape": [7], "names": list(ENVIRONMENT)},
     "action": {"dtype": "float32", "shape": [7], "names": [f"next_hand.{f}" for f in POSE]},
     "interaction": {"dtype": "bool", "shape": [4], "names": list(INTERACTIONS)},
-    "vr_time": {"dtype": "float64", "shape": [1], "names": None},
+    "vr_time_us": {"dtype": "int64", "shape": [1], "names": None},
+    "trial_time": {"dtype": "float32", "shape": [1], "names": None},
     "timestamp": {"dtype": "float32", "shape": [1], "names": None},
     "frame_index": {"dtype": "int64", "shape": [1], "names": None},
     "episode_index": {"dtype": "int64", "shape": [1], "names": None},
@@ -204,7 +210,8 @@ def _participant_frames(
         "observation.objects_present": present,
         "action": action.astype(np.float32),
         "interaction": flags,
-        "vr_time": time[:, None],
+        "vr_time_us": np.round(time * 1e6).astype(np.int64)[:, None],
+        "trial_time": (time - np.repeat(time[starts], lengths)).astype(np.float32)[:, None],
         "timestamp": (frame_index / FPS).astype(np.float32)[:, None],
         "frame_index": frame_index[:, None],
         "episode_index": (episodes["episode_index"].to_numpy()[ep_local])[:, None],
@@ -242,9 +249,12 @@ project's ingest tables.
 - `observation.environment_state`: the target and the six obstacles (0 where absent; see
   `observation.objects_present`).
 - `action`: the next frame's hand pose. `interaction`: interaction-log events under way.
-- `vr_time`: the VR clock [s]; `timestamp` is frame_index / {FPS}.
-- Per episode (meta/episodes): participant, trial, block, trial_type, outcome, handedness,
-  shared_trial, and `fold_<k>` (train / test) for the project's cross-participant folds.
+- `vr_time_us`: the VR clock in microseconds (an integer, exact through any conversion);
+  `trial_time`: seconds since the trial's first sample; `timestamp` is frame_index / {FPS}.
+- Per episode (meta/episodes): participant, trial, block, trial_type, outcome, `success`
+  (the outcome is Success), handedness, shared_trial, and `fold_<k>` (train / test) for the
+  project's cross-participant folds. Failed trials out in one line:
+  `dataset.meta.episodes.filter(lambda e: e["success"])`.
 """
 
 
@@ -302,6 +312,7 @@ def _write_participant(
             "meta/episodes/file_index": 0,
             **{c: ep[c] for c in ep if c in EPISODE_KEYS or c.startswith("fold_")},
             "shared_trial": ep["shared_trial"],
+            "success": ep["outcome"] == "Success",
         }
         for name, v in values.items():
             row.update({f"stats/{name}/{s}": x for s, x in _stats(v[a:b]).items()})
@@ -322,6 +333,13 @@ def _export(
     tasks = list(dict.fromkeys(sorted(eps["task"])))
     eps["task_index"] = eps["task"].map({t: i for i, t in enumerate(tasks)}).astype(np.int64)
     if splits is not None:
+        known = set(splits.column("participant").to_pylist())
+        if not known & set(eps["participant"]):
+            raise InputError(
+                f"--splits: none of its participants ({', '.join(sorted(known)[:5])}...) is in "
+                f"the ingest output (which has {', '.join(sorted(set(eps['participant']))[:5])}"
+                "...); give the train output made from this data"
+            )
         for fold in sorted(set(splits.column("fold").to_pylist())):
             rows = splits.filter(pc.equal(splits["fold"], fold)).to_pylist()
             role = {r["participant"]: r["role"] for r in rows}
