@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
+from pipeline.core import exact, planner
 from pipeline.core import geometry as g
 
 
@@ -254,3 +257,25 @@ def test_lso_batch_prefilter_drops_only_pairs_without_points_inside(monkeypatch)
             dense = g.lso_batch(*args)
         assert got.tobytes() == dense.tobytes()
     assert any(np.count_nonzero(got) > 3 for _, got in fast)
+
+
+@given(st.floats(-10, 10), st.floats(-10, 10))
+def test_heading_is_cos_and_sin_of_arctan2(dx, dy):
+    c, s = exact.heading(dx, dy)
+    theta = np.arctan2(dy, dx)
+    assert c == pytest.approx(np.cos(theta), abs=1e-15)
+    assert s == pytest.approx(np.sin(theta), abs=1e-15)
+
+
+def test_heading_of_a_zero_vector_follows_arctan2():
+    assert exact.heading([0.0, -0.0], [0.0, 0.0]).tolist() == [[1.0, 0.0], [-1.0, 0.0]]
+
+
+@given(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+def test_the_link_band_turns_to_the_lesser_arctan2(ux, uy, vx, vy):
+    u, v = np.array([ux, uy]), np.array([vx, vy])
+    a, b = np.arctan2(uy, ux), np.arctan2(vy, vx)
+    if abs(a - b) > 1e-9:
+        assert planner._angle_less(u, v) == (a < b)
+    assert not (planner._angle_less(u, v) and planner._angle_less(v, u))
+    assert not planner._angle_less(u, u)

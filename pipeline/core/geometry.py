@@ -151,6 +151,7 @@ def lso_batch(
     include: np.ndarray | None = None,
     lines: int = 10,
     perpendicular: bool = False,
+    heading: np.ndarray | None = None,
 ) -> np.ndarray:
     """Line-sampling overlap (§3.7) of S segments against one rectangle list, shape (S,).
 
@@ -169,21 +170,27 @@ def lso_batch(
             `perpendicular`.
         include: (S, M) which rectangles count for each segment (default all).
         lines: R, the number of steps across the band.
+        heading: (S, 2) or (2,) (cos θ, sin θ) in place of theta (None): the stages pass
+            `exact.heading` so that no CPU's cos and sin move a point across an edge.
     """
     p_i = np.atleast_2d(np.asarray(p_i, dtype=np.float64))
     p_f = np.atleast_2d(np.asarray(p_f, dtype=np.float64))
     s = len(p_i)
     rects_c = np.asarray(rects_c, dtype=np.float64).reshape(-1, 4)
     include = np.ones((s, len(rects_c)), bool) if include is None else np.asarray(include)
-    theta = np.broadcast_to(np.asarray(theta, dtype=np.float64), (s,))
     r_start = np.broadcast_to(np.asarray(r_start, dtype=np.float64), (s,))
     r_end = np.broadcast_to(np.asarray(r_end, dtype=np.float64), (s,))
-    if flip:
-        tx, ty = np.cos(theta), np.sin(theta)
-    elif perpendicular:
-        tx, ty = -np.sin(theta), np.cos(theta)
+    if heading is None:
+        theta = np.broadcast_to(np.asarray(theta, dtype=np.float64), (s,))
+        cos, sin = np.cos(theta), np.sin(theta)
     else:
-        tx, ty = np.sin(theta), np.cos(theta)
+        cos, sin = np.broadcast_to(np.asarray(heading, dtype=np.float64), (s, 2)).T
+    if flip:
+        tx, ty = cos, sin
+    elif perpendicular:
+        tx, ty = -sin, cos
+    else:
+        tx, ty = sin, cos
     step = (r_start + r_end) / lines
     # the four spans (x and y of both end points) in one call: (4, S) stacked, elementwise
     p = np.stack([p_i[:, 0], p_i[:, 1], p_f[:, 0], p_f[:, 1]])

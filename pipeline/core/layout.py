@@ -27,6 +27,7 @@ import dataclasses
 
 import numpy as np
 
+from pipeline.core import exact
 from pipeline.core import geometry as g
 from pipeline.core import taskspace as ts
 from pipeline.core.exact import dot2
@@ -313,9 +314,10 @@ def path_features(
         ts.HAND_WIDTH / 2,
         ts.HAND_WIDTH / 2,
         occ,
-        np.arctan2(dy, dx),
+        None,
         flip=False,
         include=keep,
+        heading=exact.heading(dx, dy),
         perpendicular=True,
     )
     t_u = scene.reach.to_reach(scene.target)[0]

@@ -26,7 +26,7 @@ from typing import Protocol
 
 import numpy as np
 
-from pipeline.core import arm
+from pipeline.core import arm, exact
 from pipeline.core import geometry as g
 from pipeline.core import rows as rw
 from pipeline.core import selection as sel
@@ -537,16 +537,17 @@ def arm_collisions(paths_sweeps: list, occluders_c: np.ndarray, quirks: Quirks) 
 
 
 def _link_sweeps(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> np.ndarray:
-    """lso of every link sweep of `sweeps`, shape (segments * 3,)."""
-    p_i, p_f, theta, r_end, include = [], [], [], [], []
+    """lso of every link sweep of `sweeps`, shape (segments * 3,). A link's band is offset
+    along the direction its two joints moved: their mean, or (the reference) the one of the
+    lesser arctan2 angle."""
+    p_i, p_f, moved, r_end, include = [], [], [], [], []
     for old, new, keep in sweeps:
         for a, b in LINKS:
             da, db = new[a] - old[a], new[b] - old[b]
             if quirks.mean_sweep_direction:
-                m = (da + db) / 2
-                theta.append(np.arctan2(m[1], m[0]))
+                moved.append((da + db) / 2)
             else:
-                theta.append(min(np.arctan2(da[1], da[0]), np.arctan2(db[1], db[0])))
+                moved.append(db if _angle_less(db, da) else da)  # min() keeps the first on ties
             r_end.append(LINK_BAND + max(np.hypot(*da), np.hypot(*db)))
             p_i.append(old[a])
             p_f.append(old[b])
@@ -557,7 +558,17 @@ def _link_sweeps(sweeps, occluders_c: np.ndarray, quirks: Quirks) -> np.ndarray:
         LINK_BAND,
         np.array(r_end),
         occluders_c,
-        np.array(theta),
+        None,
         flip=True,
         include=np.array(include),
+        heading=exact.heading(*np.array(moved).T),
     )
+
+
+def _angle_less(u: np.ndarray, v: np.ndarray) -> bool:
+    """arctan2 of u below that of v; when the two are within 1e-9 rad (where CPUs' arctan2
+    may differ in the last bit), decided exactly by the sign of the cross product."""
+    a, b = np.arctan2(u[1], u[0]), np.arctan2(v[1], v[0])
+    if abs(a - b) > 1e-9:
+        return bool(a < b)
+    return bool(u[0] * v[1] - u[1] * v[0] > 0)

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 
+from pipeline.core import exact
 from pipeline.core import geometry as g
 
 TABLE_C = np.array([0.0, -0.05, 0.74, 0.60])  # hard-coded table, C format
@@ -310,9 +311,10 @@ def path_features(
         HAND_WIDTH / 2,
         HAND_WIDTH / 2,
         occ,
-        np.arctan2(dy, dx),
+        None,
         flip=False,
         include=keep,
+        heading=exact.heading(dx, dy),
         perpendicular=perpendicular,
     )
     lo, hi = np.minimum(e1[:, 0], e2[:, 0]), np.maximum(e1[:, 0], e2[:, 0])
