@@ -10,6 +10,8 @@ import dataclasses
 import importlib
 from typing import Any
 
+from pipeline.core.modes import MODES
+
 
 @dataclasses.dataclass(frozen=True)
 class Arg:
@@ -230,6 +232,7 @@ COMMANDS = (
                 "--mode",
                 "reference | corrected (the lab's two rows) | general (any layout)",
                 default="reference",
+                choices=list(MODES),
             ),
             _arg(
                 "--selector",
@@ -293,6 +296,7 @@ COMMANDS = (
                 "--mode",
                 "reference | corrected (structured trials) | general (any block, found rows)",
                 default="reference",
+                choices=list(MODES),
             ),
             _arg("--save", "write FILE.rrd instead of opening a viewer", default=None),
         ),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import warnings
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -68,6 +69,11 @@ BAD = {
     "table null": (_with(table=None), "table"),
     "table edges reversed": (_with(table={"left": 0.37, "right": -0.37}), "must be less than"),
     "arm length zero": (_with(arm={"l_se": 0}), "arm.l_se"),
+    "arm length of a tower": (_with(arm={"l_eh": 30.0}), "arm.l_eh"),
+    "huge coordinate": (_obstacle(0, x=1e308), "obstacles[0].x"),
+    "huge table": (_with(table={"left": -1e308, "right": 0.37}), "table.left"),
+    "huge row": (_with(rows=[-0.105, 1e308]), "rows"),
+    "subnormal width": (_obstacle(0, width=1e-320), "obstacles[0].width"),
     "arm wrong type": (_with(arm={"shoulder": "left"}), "arm.shoulder"),
     "three rows given": (_with(rows=[-0.1, 0.0, 0.1]), "rows"),
     "three rows found": (
@@ -89,7 +95,9 @@ BAD = {
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_scene_files_exit_2_with_one_line(tmp_path, capsys, fold, case):
     scene, words = BAD[case]
-    code, out, err = _plan(tmp_path, capsys, scene, fold)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # refused before any arithmetic could warn
+        code, out, err = _plan(tmp_path, capsys, scene, fold)
     assert code == 2, (case, err)
     assert out == ""
     assert err.count("\n") == 1 and err.startswith("hlp plan: ") and "scene.json" in err, err

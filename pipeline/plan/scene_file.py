@@ -4,9 +4,9 @@ The two-row modes (reference, corrected) plan the lab's two rows; the general mo
 any layout, its rows found from the obstacles (`rows` of the file is not used there).
 
 The file is validated at the boundary (pydantic): UTF-8 JSON without NaN or Infinity,
-known keys only (the valid ones are listed), finite numbers of the right types, positive
-sizes and arm lengths, ordered table edges, every object, the target and the start on the
-table. Every problem is an HlpError naming the file and the field (exit status 2).
+known keys only (the valid ones are listed), finite numbers of the right types within
+BOUND of the table's centre, sizes of at least MIN_SIZE, human arm lengths (ARM_LENGTHS),
+ordered table edges, every object, the target and the start on the table. Every problem is an HlpError naming the file and the field (exit status 2).
 """
 
 from __future__ import annotations
@@ -39,8 +39,14 @@ from pipeline.learning.selector import FILE as SELECTOR_FILE
 from pipeline.learning.selector import LearnedSelector
 from pipeline.models import TrainedModels
 
-Number = Annotated[StrictFloat | StrictInt, Field(allow_inf_nan=False)]
-Positive = Annotated[StrictFloat | StrictInt, Field(gt=0, allow_inf_nan=False)]
+BOUND = 2.0  # m: every coordinate and size of a scene lies within this of the table's centre
+MIN_SIZE = 0.001  # m: an obstacle's width and depth (a box of less has no area to plan)
+ARM_LENGTHS = (0.05, 1.0)  # m: a human upper arm or forearm
+Number = Annotated[StrictFloat | StrictInt, Field(ge=-BOUND, le=BOUND, allow_inf_nan=False)]
+Size = Annotated[StrictFloat | StrictInt, Field(ge=MIN_SIZE, le=BOUND, allow_inf_nan=False)]
+Length = Annotated[
+    StrictFloat | StrictInt, Field(ge=ARM_LENGTHS[0], le=ARM_LENGTHS[1], allow_inf_nan=False)
+]
 TABLE_FRONT = float(ts.TABLE_C[1] - ts.TABLE_C[3] / 2)  # -0.35: the table's near edge (z)
 TABLE_BACK = float(ts.TABLE_C[1] + ts.TABLE_C[3] / 2)  # +0.25
 START_REACH = 0.1  # m: the start may lie this far in front of the table's near edge
@@ -57,8 +63,8 @@ class Point(_Strict):
 
 class ObstacleField(Point):
     name: StrictStr | None = None
-    width: Positive
-    depth: Positive
+    width: Size
+    depth: Size
 
 
 class TableField(_Strict):
@@ -73,8 +79,8 @@ class TableField(_Strict):
 
 
 class ArmField(_Strict):
-    l_se: Positive = arm.TYPICAL_LENGTHS.l_se
-    l_eh: Positive = arm.TYPICAL_LENGTHS.l_eh
+    l_se: Length = arm.TYPICAL_LENGTHS.l_se
+    l_eh: Length = arm.TYPICAL_LENGTHS.l_eh
     shoulder: tuple[Number, Number] = (0.14, -0.57)
     elbow: tuple[Number, Number] = (0.10, -0.44)
 
@@ -95,12 +101,12 @@ class SceneFile(_Strict):
         for k, o in enumerate(self.obstacles):
             if o.x - o.width / 2 < left or o.x + o.width / 2 > right:
                 raise ValueError(
-                    f"obstacles[{k}] spans x {o.x - o.width / 2:.3f}..{o.x + o.width / 2:.3f}, "
+                    f"obstacles[{k}] spans x {_m(o.x - o.width / 2)}..{_m(o.x + o.width / 2)}, "
                     f"off the table (x {left}..{right})"
                 )
             if o.z - o.depth / 2 < TABLE_FRONT or o.z + o.depth / 2 > TABLE_BACK:
                 raise ValueError(
-                    f"obstacles[{k}] spans z {o.z - o.depth / 2:.3f}..{o.z + o.depth / 2:.3f}, "
+                    f"obstacles[{k}] spans z {_m(o.z - o.depth / 2)}..{_m(o.z + o.depth / 2)}, "
                     f"off the table (z {TABLE_FRONT}..{TABLE_BACK})"
                 )
         if not (left <= self.target.x <= right and TABLE_FRONT <= self.target.z <= TABLE_BACK):
@@ -113,6 +119,11 @@ class SceneFile(_Strict):
         if len(set(names)) < len(names):
             raise ValueError(f"obstacle names repeat: {sorted(names)}")
         return self
+
+
+def _m(value: float) -> str:
+    """A length [m] for a message: mm resolution, or 3 digits when it is far off any table."""
+    return f"{value:.3f}" if abs(value) < 1e3 else f"{value:.3g}"
 
 
 def _reject_constant(token: str):
