@@ -10,6 +10,8 @@ previous output intact); a closed stdout quietly with 141.
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import errno
 import os
 import signal
@@ -72,17 +74,51 @@ def _terminate(signum, frame):
     raise SystemExit(128 + signum)
 
 
+@contextlib.contextmanager
+def _ctrl_c_after():
+    """Ctrl-C held back until the block ends, then raised: an import it interrupted would
+    leave half-initialised modules (a C extension's ImportError, not an interrupt)."""
+    caught = []
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is signal.SIG_IGN:  # a background job: Ctrl-C does not reach it anyway
+        yield
+        return
+    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """A KeyboardInterrupt, or an error it caused (an import it broke)."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)  # SystemExit unwinds the pools
     try:
         _check_inputs(args)
         _check_outputs(args)
-        return BY_NAME[args.command].function()(args)
+        with _ctrl_c_after():
+            function = BY_NAME[args.command].function()  # imports the stage's libraries
+        return function(args)
     except HlpError as exc:
         print(f"hlp {args.command}: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        print(f"hlp {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except ImportError as exc:
+        if not _interrupted(exc):
+            raise
         print(f"hlp {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `hlp plan ... | head`: the reader has gone; end quietly
@@ -108,5 +144,20 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+def entry() -> None:
+    """The `hlp` executable: main's status is the process's. After Ctrl-C the process runs
+    its exit handlers (multiprocessing's clean-up among them) and ends with os._exit:
+    CPython marks a KeyboardInterrupt that passed through an `exec()` inside an import it
+    interrupted (scipy has one) as unhandled, and would end the process by SIGINT at exit
+    instead of with 130."""
+    code = main()
+    if code == 130:
+        atexit._run_exitfuncs()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

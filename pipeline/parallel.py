@@ -20,11 +20,14 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import socket
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from tqdm import tqdm
+
+from pipeline.errors import InputError
 
 
 def progress_enabled(quiet: bool) -> bool:
@@ -50,8 +53,11 @@ def progress(total: int, desc: str, quiet: bool, unit: str = "it") -> tqdm:
 def _worker_init() -> None:
     """A pool worker dies with the stage that started it, even by SIGKILL (Linux's
     PR_SET_PDEATHSIG), leaves Ctrl-C to the stage (which stops it: one message, not one
-    traceback per worker), and uses one BLAS / OpenMP thread (workers share the cores)."""
+    traceback per worker), and uses one BLAS / OpenMP thread (workers share the cores).
+    The worker was started with SIGINT blocked (`_process_pool`), so no Ctrl-C reaches it
+    while it imports, before this runs."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if sys.platform.startswith("linux"):
         import ctypes
 
@@ -110,7 +116,13 @@ def _process_pool(fn, jobs, workers, shared, bar):
     ctx = multiprocessing.get_context("spawn")
     pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
     try:
-        futures = {pool.submit(fn, *job, **shared): job for job in jobs}
+        # The workers start (at the first submits) with SIGINT blocked, a mask they inherit:
+        # a Ctrl-C meanwhile waits for this process, which sees it once the mask is back.
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            futures = {pool.submit(fn, *job, **shared): job for job in jobs}
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         for fut in cf.as_completed(futures):
             result = fut.result()
             bar.update()
@@ -123,8 +135,29 @@ def _process_pool(fn, jobs, workers, shared, bar):
     pool.shutdown()
 
 
+def check_ray_address(address: str | None, timeout: float = 10.0) -> None:
+    """InputError unless the Ray cluster at `address` (host:port or ray://host:port) takes
+    a TCP connection within `timeout` s: an address that does not resolve or answer is
+    refused at once, before any work, instead of Ray's own minutes of retrying. 'auto'
+    and None are Ray's to find (or start)."""
+    if address is None or address == "auto":
+        return
+    host, port = address.removeprefix("ray://").rsplit(":", 1)
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        reason = "does not resolve" if isinstance(exc, socket.gaierror) else "does not answer"
+        raise InputError(
+            f"Ray cluster at {address!r}: {host} {reason} ({exc.strerror or exc}); "
+            "start one with `ray start --head --port PORT`, or give no address for a local Ray"
+        ) from None
+
+
 def _ray(fn, jobs, workers, address, shared, bar):
     import ray
+
+    check_ray_address(address)
 
     started = not ray.is_initialized()
     if started:
@@ -136,9 +169,13 @@ def _ray(fn, jobs, workers, address, shared, bar):
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             if address:
-                ray.init(address=address, **options)
+                try:
+                    ray.init(address=address, **options)
+                except ConnectionError as exc:  # 'auto' with no cluster on this machine
+                    raise InputError(f"Ray cluster at {address!r}: {exc}") from None
             else:
                 ray.init(
+                    address="local",  # a Ray of its own, even beside a running cluster
                     num_cpus=workers,
                     include_dashboard=False,
                     object_store_memory=200 * 1024**2,

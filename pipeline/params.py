@@ -12,6 +12,7 @@ import re
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -35,6 +36,21 @@ OPTIMISED = ("hlp", "sto", "corridor")  # the methods that run the optimiser
 Count = Annotated[StrictInt, Field(ge=1)]
 NonNegative = Annotated[StrictInt, Field(ge=0)]
 Workers = Annotated[StrictInt, Field(ge=1, le=256)]
+_RAY_ADDRESS = re.compile(r"(ray://)?[A-Za-z0-9]([A-Za-z0-9.-]*[A-Za-z0-9])?:[0-9]{1,5}")
+
+
+def _ray_address(value: str) -> str:
+    host_port = value.removeprefix("ray://")
+    if value != "auto" and not (
+        _RAY_ADDRESS.fullmatch(value) and 1 <= int(host_port.rsplit(":", 1)[1]) <= 65535
+    ):
+        raise ValueError("expected 'auto', host:port or ray://host:port (a port 1-65535)")
+    return value
+
+
+# An existing Ray cluster: 'auto' (the one this machine's `ray start` made), host:port (its
+# GCS, `ray start --head --port`) or ray://host:port (Ray Client); null: a local Ray.
+RayAddress = Annotated[StrictStr, AfterValidator(_ray_address)]
 TrialRef = Annotated[StrictStr, Field(pattern=_TRIAL_REF.pattern)]
 Mode = Literal["reference", "corrected", "general"]
 PaperMode = Literal["reference", "corrected"]
@@ -95,6 +111,8 @@ def _message(cls: type[_Section], exc: ValidationError, source: str) -> str:
         if err["type"] == "extra_forbidden":
             valid = sorted(_model_at(cls, err["loc"][:-1]).model_fields)
             problems.append(f"unknown key '{key}'; valid keys: {valid}")
+        elif not key:  # a rule over several keys
+            problems.append(err["msg"].removeprefix("Value error, "))
         else:
             problems.append(f"{key}: {err['msg'].lower()}, got {err.get('input')!r}")
     return f"{source}: section '{section}': " + "; ".join(problems)
@@ -180,7 +198,16 @@ class TrainParams(_Section):
     gp_active_set: Count
     workers: Workers
     backend: Literal["process", "ray"]
-    ray_address: StrictStr | None
+    ray_address: RayAddress | None
+
+    @model_validator(mode="after")
+    def _address_needs_ray(self):
+        if self.ray_address is not None and self.backend != "ray":
+            raise ValueError(
+                f"ray_address {self.ray_address!r} is used by the 'ray' backend only: "
+                f"set backend: ray, or no address (backend is {self.backend!r})"
+            )
+        return self
 
 
 class SelectParams(_Section):
@@ -329,9 +356,18 @@ class DeployParams(_Section):
     speed_fraction: Annotated[StrictFloat, Field(gt=0, le=1)]
     workers: Annotated[StrictInt, Field(ge=0, le=4096)]
     threads: Annotated[StrictInt, Field(ge=1, le=64)]
-    ray_address: StrictStr | None
+    ray_address: RayAddress | None
     rerun_scenes: NonNegative
     power_scenes: NonNegative
+
+    @model_validator(mode="after")
+    def _address_needs_workers(self):
+        if self.ray_address is not None and self.workers == 0:
+            raise ValueError(
+                "workers 0 runs every run in this process, so ray_address "
+                f"{self.ray_address!r} would not be used: give workers >= 1 or no address"
+            )
+        return self
 
 
 class DataParams(_Section):

@@ -170,6 +170,20 @@ def test_ctrl_c_during_train_is_one_line_and_leaves_no_process(sample_segment, t
     assert not (tmp_path / "models").exists()
 
 
+@pytest.mark.parametrize("delay", [0.4, 0.9, 1.2, 1.6])
+def test_ctrl_c_early_in_train_is_one_line(sample_segment, tmp_path, delay):
+    """Ctrl-C while the stage imports its libraries or starts its workers (the moments when
+    an interrupt breaks an import, or reaches a worker before it ignores it)."""
+    params = tmp_path / "params.yaml"
+    params.write_text("train:\n  train_participants: 4\n  folds: 5\n  workers: 2\n")
+    job = _hlp("train", "--in", str(sample_segment), "--out", str(tmp_path / "models"),
+               "--params", str(params), "--quiet")  # fmt: skip
+    time.sleep(delay)
+    os.killpg(job.pid, signal.SIGINT)
+    _, err = job.communicate(timeout=60)
+    assert (job.returncode, err.decode().strip()) == (130, "hlp train: interrupted")
+
+
 def test_a_closed_stdout_ends_quietly(sample_models, tmp_path):
     scene = tmp_path / "scene.json"
     obstacles = [

@@ -4,6 +4,7 @@ the file or key and what was expected, nothing written or lost."""
 from __future__ import annotations
 
 import shutil
+import time
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -50,6 +51,8 @@ def _train(inp, out, *extra):
         ("train:\n  seed: 1.5\n", "seed"),
         ("train:\n  workers: 0\n", "workers"),
         ("train:\n  segment_max_rows: 100\n", "unknown key 'segment_max_rows'"),
+        ("train:\n  ray_address: localhost:6379\n", "used by the 'ray' backend only"),
+        ("train:\n  backend: ray\n  ray_address: 'head node'\n", "expected 'auto', host:port"),
     ],
 )
 def test_train_bad_params(segment_copy, tmp_path, capsys, text, words):
@@ -199,11 +202,34 @@ def _deploy(models, tmp_path, *extra):
         ("deploy:\n  optimiser:\n    budget_steps: true\n", "optimiser.budget_steps"),
         ("deploy:\n  seeds: 0\n", "seeds"),
         ("deploy:\n  scenes: 1000000000\n", "scenes"),
+        ("deploy:\n  ray_address: 'ray://'\n", "expected 'auto', host:port or ray://host:port"),
+        ("deploy:\n  ray_address: 'head:99999'\n", "a port 1-65535"),
+        ("deploy:\n  ray_address: 'head:6379'\n  workers: 0\n", "workers 0 runs every run"),
     ],
 )
 def test_deploy_bad_params(sample_models, tmp_path, capsys, text, words):
     _refused(capsys, _deploy(sample_models, tmp_path, "--params", _params(tmp_path, text)), words)
     assert not (tmp_path / "deployed").exists() and not (tmp_path / "reports").exists()
+
+
+@pytest.mark.parametrize(
+    "address, words",
+    [("nosuchhost.invalid:6379", "does not resolve"), ("127.0.0.1:1", "does not answer")],
+)
+def test_deploy_on_a_cluster_that_is_not_there(sample_models, tmp_path, capsys, address, words):
+    """Refused at once, before the models are read (Ray itself would retry for minutes)."""
+    t0 = time.monotonic()
+    args = _deploy(tmp_path / "none", tmp_path, "--ray-address", address)
+    _refused(capsys, args, f"Ray cluster at '{address}'", words)
+    assert time.monotonic() - t0 < 30
+
+
+def test_deploy_with_a_cache_that_is_a_file(tmp_path, capsys):
+    (tmp_path / "cache").write_text("x")
+    _refused(capsys, _deploy(tmp_path / "none", tmp_path), "--cache", "is not a folder")
+    args = _deploy(tmp_path / "none", tmp_path)
+    args[args.index("--cache") + 1] = str(tmp_path / "cache" / "below")
+    _refused(capsys, args, "--cache", "is not a folder")
 
 
 def test_deploy_without_models(tmp_path, capsys):

@@ -109,8 +109,11 @@ class ResultCache:
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
-        if self.folder.exists() and not self.folder.is_dir():
-            raise InputError(f"--cache {self.folder}: not a folder")
+        for path in (self.folder, *self.folder.parents):  # the nearest one that exists
+            if path.exists():
+                if not path.is_dir():
+                    raise InputError(f"--cache {self.folder}: {path} is not a folder")
+                break
 
     def _path(self, k: str) -> Path:
         return self.folder / f"{k}.json"

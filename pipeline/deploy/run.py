@@ -194,6 +194,9 @@ def run(
     """Run every task of `params`; write <out>/runs.parquet (and `records`, when given) and
     scenes.json, then the reports from the records."""
     t0 = time.perf_counter()
+    cache.ResultCache(cache_dir)  # a cache or a cluster that cannot be used: refused now
+    if params.workers > 0:
+        parallel.check_ray_address(params.ray_address)
     fold = Path(models_dir) / params.mode / f"fold_{params.fold}"
     models = _models(fold, params.mode, params.fold) if "hlp" in params.methods else None
     tasks = plan_tasks(params, models)

@@ -6,7 +6,8 @@ any layout, its rows found from the obstacles (`rows` of the file is not used th
 The file is validated at the boundary (pydantic): UTF-8 JSON without NaN or Infinity,
 known keys only (the valid ones are listed), finite numbers of the right types within
 BOUND of the table's centre, sizes of at least MIN_SIZE, human arm lengths (ARM_LENGTHS),
-ordered table edges, every object, the target and the start on the table. Every problem is an HlpError naming the file and the field (exit status 2).
+ordered table edges, every object, the target and the start on the table. Every problem is
+an HlpError naming the file and the field (exit status 2).
 """
 
 from __future__ import annotations
