@@ -61,7 +61,9 @@ class TrainedModels:
     Each file must hold the learner its name says, trained on the features the planner
     computes (and in `mode` and for `fold`, if given, on none of the `unseen`
     participants), with the bytes its card was written for: the card is checked before
-    the model is loaded (store.check_card).
+    the model is loaded (store.check_card). The six must come from one training (one mode,
+    fold, seed, participants and input tables); with `inputs` (the segment stage's folder of
+    the mode) those tables must still be the ones there.
     """
 
     def __init__(
@@ -70,6 +72,7 @@ class TrainedModels:
         mode: str | None = None,
         fold: int | None = None,
         unseen: tuple[str, ...] | list[str] = (),
+        inputs: str | Path | None = None,
     ):
         folder = Path(folder)
         if not folder.is_dir():
@@ -78,12 +81,15 @@ class TrainedModels:
         self._directions: dict[bytes, str] = {}
         self._arms: dict[bytes, tuple[float, float]] = {}
         self._rbf: dict[str, RbfScorer] = {}
-        self._m = {}
+        cards = {}
         for name in MODELS:
             path = folder / f"{name}.skops"
             features = L.FEATURES["arm" if name.startswith("arm_") else name]
-            store.check_card(path, name, features, mode, fold, unseen)
-            self._m[name] = store.load(path)
+            cards[path] = store.check_card(path, name, features, mode, fold, unseen)
+        self.trained = _one_training(folder, cards)
+        if inputs is not None:
+            store.check_inputs(cards, Path(inputs))
+        self._m = {name: store.load(folder / f"{name}.skops") for name in MODELS}
 
     def _binary(self, name: str, features: np.ndarray):
         if len(features) == 0:  # a row without obstacles, a scene without gaps
@@ -141,6 +147,29 @@ class TrainedModels:
             return [(sh.predict(r)[0], el.predict(r)[0]) for r in rows[:, None, :]]
 
         return np.array(_kept_answers(self._arms, x, predict))
+
+
+SAME_TRAINING = ("mode", "fold", "seed", "training_participants", "inputs")
+
+
+def _one_training(folder: Path, cards: dict[Path, dict]) -> dict:
+    """What the cards of a fold folder share (SAME_TRAINING), or HlpError naming the
+    first key on which two of them differ (learners of two folds or runs mixed)."""
+    first_path, first = next(iter(cards.items()))
+    for path, c in cards.items():
+        for key in SAME_TRAINING:
+            if c.get(key) != first.get(key):
+                raise HlpError(
+                    f"models folder {folder} mixes two trainings: {path.name} has {key} "
+                    f"{_short(c.get(key))}, {first_path.name} {_short(first.get(key))}; "
+                    "retrain with `hlp train`, or restore the folder whole"
+                )
+    return {key: first.get(key) for key in SAME_TRAINING}
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _kept_answers(kept: dict, x: np.ndarray, predict) -> list:

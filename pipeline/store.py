@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import zipfile
@@ -130,6 +131,59 @@ def card(path: Path) -> dict:
     return data
 
 
+def check_inputs(cards: dict[str, dict], folder: Path) -> None:
+    """HlpError unless every input table the `cards` ({model file: card}) record is in
+    `folder` with the bytes it was trained from (a segment rerun after training is caught)."""
+    for model, c in cards.items():
+        for name, digest in sorted(dict(c.get("inputs") or {}).items()):
+            table = Path(folder) / name
+            if not table.is_file():
+                raise HlpError(f"{model}: trained from {table}, which does not exist")
+            if _hash_of(table) != digest:
+                raise HlpError(
+                    f"{model}: trained from another {table} than the one here (the segment "
+                    "tables changed after training); retrain with `hlp train` (dvc repro)"
+                )
+
+
+@functools.lru_cache(maxsize=256)
+def _hash_cached(path: str, size: int, mtime_ns: int) -> str:
+    return sha256(path)
+
+
+def _hash_of(path: Path) -> str:
+    st = path.stat()
+    return _hash_cached(str(path.resolve()), st.st_size, st.st_mtime_ns)
+
+
+# The train settings that shape the models (not how the fits are spread over CPUs).
+TRAINED_WITH_EXCLUDES = {"workers", "backend", "ray_address"}
+
+
+def check_trained_with(models_dir: Path, train) -> None:
+    """HlpError unless `models_dir` (the train stage's folder) was trained with the train
+    settings `train` (TrainParams) holds: Table I of models of another seed or fold count
+    than params.yaml says is refused, not written."""
+    path = Path(models_dir) / "report.json"
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8")).get("train")
+    except FileNotFoundError:
+        raise HlpError(f"{path} does not exist; run `hlp train` first") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError) as exc:
+        raise HlpError(f"{path}: not the train stage's report ({exc})") from None
+    if not isinstance(recorded, dict):
+        raise HlpError(f"{path}: records no train settings; retrain with `hlp train`")
+    wanted = train.model_dump(mode="json", exclude=TRAINED_WITH_EXCLUDES)
+    differ = sorted(k for k in wanted.keys() | recorded.keys() if wanted.get(k) != recorded.get(k))
+    if differ:
+        said = ", ".join(f"{k} {recorded.get(k)!r}" for k in differ)
+        now = ", ".join(f"{k} {wanted.get(k)!r}" for k in differ)
+        raise HlpError(
+            f"{models_dir} was trained with train {said}, but the params say {now}; "
+            "retrain with `hlp train` (dvc repro), or give the params it was trained with"
+        )
+
+
 def check_card(
     path: Path,
     learner: str,
@@ -154,7 +208,14 @@ def check_card(
             f"{path}: its card says fold {c.get('fold')}, but it sits where fold {fold}'s "
             "models belong (fold folders swapped or copied?); retrain with `hlp train`"
         )
-    leaked = sorted(set(unseen) & set(c.get("training_participants", ())))
+    trained_on = c.get("training_participants")
+    if not (isinstance(trained_on, list) and all(isinstance(p, str) for p in trained_on)):
+        raise HlpError(
+            f"{path.with_suffix('.json')}: the card does not list its training_participants, "
+            "so it cannot be shown not to have seen the participants it is tested on; "
+            "retrain with `hlp train`"
+        )
+    leaked = sorted(set(unseen) & set(trained_on))
     if leaked:
         raise HlpError(
             f"{path}: trained on {', '.join(leaked)}, whom this run tests; refusing a model "

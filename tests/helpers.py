@@ -22,6 +22,17 @@ SMALL_TRAIN = dict(
     workers=2,
 )
 
+
+def small_params(folder) -> str:
+    """A params file whose train section is SMALL_TRAIN's (the sample models' settings),
+    for the stages that check the models against it; its path."""
+    import yaml
+
+    path = Path(folder) / "small_params.yaml"
+    path.write_text(yaml.safe_dump({"train": SMALL_TRAIN}))
+    return str(path)
+
+
 GOOD_SCENE = {  # a valid two-row scene file of `hlp plan`
     "obstacles": [
         {"name": "Med", "x": 0.2025, "z": -0.105, "width": 0.10, "depth": 0.05},

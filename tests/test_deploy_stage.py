@@ -102,6 +102,19 @@ def test_deploy_writes_records_reports_and_recording(sample_models, tmp_path):
         assert (again / name).read_bytes() == (tmp_path / "reports" / name).read_bytes(), name
 
 
+def test_a_rerun_without_the_cache_writes_the_same_reports(sample_models, tmp_path):
+    """What a fresh clone's `dvc repro` does: the same runs simulated again (other CPU
+    seconds) leave every tracked report byte for byte as it was."""
+    first, second = tmp_path / "first", tmp_path / "second"
+    for folder in (first, second):
+        folder.mkdir()
+        assert _deploy(folder, sample_models) == 0
+    for name in ("robot.json", "robot.md", "robot_metrics.json", "robot_anytime.csv"):
+        assert (first / "reports" / name).read_bytes() == (second / "reports" / name).read_bytes()
+    runs = [pq.read_table(f / "deployed" / "runs.parquet").to_pandas() for f in (first, second)]
+    assert not runs[0]["opt_cpu_s"].equals(runs[1]["opt_cpu_s"])  # it did run twice
+
+
 def test_a_larger_sweep_reuses_the_finished_runs(sample_models, tmp_path, capsys):
     assert _deploy(tmp_path, sample_models) == 0
     first = pq.read_table(tmp_path / "deployed" / "runs.parquet").to_pandas()

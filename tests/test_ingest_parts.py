@@ -32,6 +32,7 @@ def test_the_sample_and_the_unstructured_part_read_as_one(sample_zip, part, tmp_
             1 for n in zf.namelist() if n.count("/") == 3 and n.endswith("/") and "/T1" in n
         )
     assert report["trials_found"] == 110 + 360 == len(trials)
+    assert report["sources"] == [sample_zip.name, part.name]  # every part read is named
     assert (trials["status"] == "ok").all()
     # sub_01 is in both parts: its sample trials and its 30 unstructured ones, one table.
     sub01 = trials[trials["participant"] == "sub_01"]

@@ -7,13 +7,16 @@ from __future__ import annotations
 import json
 import shutil
 
+import pyarrow.parquet as pq
 import pytest
+import yaml
 
 from pipeline import store
 from pipeline.cli import main
 from pipeline.learning.learners import MODELS
 from pipeline.models import TrainedModels
 from pipeline.splits import fold_participants, read_splits
+from tests.helpers import SMALL_TRAIN, small_params
 
 
 def _refused(capsys, args, *words) -> str:
@@ -31,6 +34,7 @@ def _evaluate(ingest, seg, models, tmp_path, *extra):
         *("--ingest", str(ingest), "--segmented", str(seg), "--models", str(models)),
         *("--out", str(tmp_path / "evaluated"), "--reports", str(tmp_path / "reports")),
         "--quiet",
+        *("--params", small_params(tmp_path)),
         *extra,
     ]
 
@@ -93,6 +97,53 @@ def test_a_card_without_a_hash_is_refused(sample_models, tmp_path):
     (folder / "gap.json").write_text(json.dumps(card))
     with pytest.raises(Exception, match="records no sha256"):
         TrainedModels(folder, "corrected")
+
+
+def test_a_card_without_its_training_participants_is_refused(sample_models, tmp_path):
+    folder = tmp_path / "fold_0"
+    shutil.copytree(sample_models / "corrected" / "fold_0", folder)
+    card = json.loads((folder / "path.json").read_text())
+    del card["training_participants"]
+    (folder / "path.json").write_text(json.dumps(card))
+    with pytest.raises(Exception, match="does not list its training_participants"):
+        TrainedModels(folder, "corrected", 0)
+
+
+def test_a_folder_mixing_two_folds_learners_is_refused(sample_models, tmp_path):
+    folder = tmp_path / "fold_0"
+    shutil.copytree(sample_models / "corrected" / "fold_0", folder)
+    for suffix in (".skops", ".json"):  # the file and its own card: each pair is sound
+        shutil.copy(sample_models / "corrected" / "fold_1" / f"direction{suffix}", folder)
+    with pytest.raises(Exception, match=r"mixes two trainings: direction\.skops has fold 1"):
+        TrainedModels(folder, "corrected")
+
+
+def test_segment_tables_changed_after_training_are_refused(
+    sample_ingest, sample_segment, sample_models, tmp_path, capsys
+):
+    seg = tmp_path / "segmented"
+    shutil.copytree(sample_segment, seg)
+    table = seg / "corrected" / "examples_gap.parquet"
+    rows = pq.read_table(table)
+    pq.write_table(rows.slice(1), table)  # one example fewer than the models learned from
+    args = _evaluate(sample_ingest, seg, sample_models, tmp_path)
+    _refused(capsys, args, "examples_gap.parquet", "changed after training")
+    assert not (tmp_path / "evaluated").exists()
+
+
+@pytest.mark.parametrize(
+    "train, words",
+    [({"seed": 2}, "train seed 1, but the params say seed 2"), ({"folds": 3}, "folds 2")],
+)
+def test_params_other_than_the_models_were_trained_with_are_refused(
+    sample_ingest, sample_segment, sample_models, tmp_path, capsys, train, words
+):
+    params = tmp_path / "other.yaml"
+    params.write_text(yaml.safe_dump({"train": {**SMALL_TRAIN, **train}}))
+    args = _evaluate(sample_ingest, sample_segment, sample_models, tmp_path)
+    args += ["--params", str(params)]
+    _refused(capsys, args, words)
+    assert not (tmp_path / "evaluated").exists() and not (tmp_path / "reports").exists()
 
 
 @pytest.mark.parametrize("how", ["missing", "empty", "other stage"])

@@ -246,6 +246,8 @@ def test_select_stage_on_the_sample_and_table1_with_both_selections(
     assert json.loads(capsys.readouterr().out)["selection"] == "learned"
     assert main([*argv, str(tmp_path)]) == 2  # no selector there
     assert "hlp select" in capsys.readouterr().err
+    assert main([*argv, str(out / "corrected" / "fold_1")]) == 2  # another fold's selector
+    assert "was chosen for fold 1" in capsys.readouterr().err
     cal = json.loads((tmp_path / "reports" / "calibration_corrected.json").read_text())
     # The sample's people have too few demos for k up to 40: all counted as left out.
     assert cal["participants"] == cal["participants_left_out"] > 0

@@ -11,6 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from pipeline.cli import main
+from tests.helpers import small_params
 
 
 def _refused(capsys, args, *words) -> str:
@@ -114,6 +115,8 @@ def _evaluate(ingest, seg, models, tmp_path, *extra):
         "--reports",
         str(tmp_path / "reports"),
         "--quiet",
+        "--params",
+        small_params(tmp_path),
         *extra,
     ]
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline import parallel
+from pipeline import parallel, store
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.errors import SourceError
 from pipeline.learning import selector as S
@@ -202,6 +202,7 @@ def main(args) -> int:
     """`hlp` curve: its options are declared in `pipeline/stages.py`."""
     params = read(CurveParams, args.params, overrides(args, "workers"))
     train, select = read(TrainParams, args.params), read(SelectParams, args.params)
+    store.check_trained_with(args.models, train)  # the models are of these settings
     t0 = time.perf_counter()
     report = run(
         params,

@@ -23,14 +23,14 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pipeline import ingested, parallel, schemas, tables
+from pipeline import ingested, parallel, schemas, store, tables
 from pipeline.atomic import atomic_dir, atomic_file, claims
 from pipeline.core.modes import quirks
 from pipeline.evaluate import baselines, calibration, generalisation
 from pipeline.evaluate.table1 import learned_report, table1_report, write_reports
 from pipeline.inputs import selected_modes
 from pipeline.paramfile import overrides, read
-from pipeline.params import EvaluateParams, SegmentParams
+from pipeline.params import EvaluateParams, SegmentParams, TrainParams
 from pipeline.plan.harness import evaluate_fold
 from pipeline.provenance import footer, stamped
 from pipeline.splits import fold_participants, read_splits
@@ -114,10 +114,9 @@ def _planned(jobs: list[tuple], workers: int, quiet: bool) -> tuple[pa.Table, di
         if fold_cands:
             cands.setdefault(job[3], []).extend(fold_cands)
     order = ["mode", "fold", "participant", "trial", "method"]
-    table = pa.Table.from_pylist(rows, schemas.EVAL_TRIALS).sort_by(
-        [(k, "ascending") for k in order]
-    )
-    return schemas.conform(table, schemas.EVAL_TRIALS, "evaluated trials"), cands
+    timed = schemas.EVAL_TRIALS.append(schemas.PLAN_SECONDS)  # the time for the reports only
+    table = pa.Table.from_pylist(rows, timed).sort_by([(k, "ascending") for k in order])
+    return schemas.conform(table, timed, "evaluated trials"), cands
 
 
 def _evaluate_fold(
@@ -165,6 +164,7 @@ def main(args) -> int:
     """`hlp` evaluate: its options are declared in `pipeline/stages.py`."""
     modes = read(SegmentParams, args.params).modes
     params = read(EvaluateParams, args.params, overrides(args, "workers"))
+    store.check_trained_with(args.models, read(TrainParams, args.params))  # Table I of them
     t0 = time.perf_counter()
     report = run(
         args.ingest,

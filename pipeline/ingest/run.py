@@ -73,7 +73,7 @@ def run(
         pq.write_table(
             pa.concat_tables([r.interactions for r in results]), tmp / "interactions.parquet"
         )
-        report = _report(spec.path, trials, results, participants, ignored_top)
+        report = _report(spec, trials, results, participants, ignored_top)
         (tmp / "report.json").write_text(json.dumps(stamped(report), indent=2) + "\n")
         keys = ("trials_found", "trials_ok", "trials_quarantined", "frames_written")
         headline = {k: report[k] for k in (*keys, "structured_success_ok")}
@@ -109,7 +109,7 @@ def _trials_table(results: list[ParticipantResult]) -> pa.Table:
     return schemas.conform(table, schemas.TRIALS, "trials")
 
 
-def _report(source: str, trials: pa.Table, results, participants, ignored_top) -> dict:
+def _report(spec, trials: pa.Table, results, participants, ignored_top) -> dict:
     df = trials.select(
         [
             "participant",
@@ -139,7 +139,8 @@ def _report(source: str, trials: pa.Table, results, participants, ignored_top) -
     )
     samples_kept = sum(r["n_samples"] for r in ok)
     return {
-        "source": Path(source).name,
+        "source": " + ".join(Path(p.path).name for p in spec.parts or (spec,)),
+        "sources": [Path(p.path).name for p in spec.parts or (spec,)],  # every part read
         "trials_found": len(df),
         "trials_ok": len(ok),
         "trials_quarantined": len(quarantined),

@@ -177,6 +177,8 @@ class LearnedSelector:
         if not path.is_file():
             raise HlpError(f"selector folder {folder} holds no {FILE}; run `hlp select` first")
         card = store.check_card(path, "selector", FEATURES, mode, fold, unseen)
+        self.path = path
+        self.trained = {k: card.get(k) for k in ("mode", "fold", "training_participants")}
         self.option = option_of(card)
         self.wide = self.option.wide
         self._columns = [FEATURES.index(c) for c in self.option.columns()]
@@ -194,6 +196,17 @@ class LearnedSelector:
                 (second.mean_, second.scale_),
                 (np.ravel(ridge.coef_), float(np.ravel(ridge.intercept_)[0])),
             )
+
+    def check_pairs_with(self, models) -> None:
+        """HlpError unless this selector was chosen for the fold the `models` (TrainedModels)
+        were trained for: the same mode, fold and training participants."""
+        for key, value in self.trained.items():
+            if models.trained.get(key) != value:
+                raise HlpError(
+                    f"{self.path} was chosen for {key} {value!r}, but the models in "
+                    f"{models.folder} were trained for {models.trained.get(key)!r}; "
+                    "give one fold's models and that fold's selector"
+                )
 
     def predict_rows(self, x: np.ndarray) -> np.ndarray:
         """(k,) the predicted agreement of k rows of features (k, len(FEATURES))."""

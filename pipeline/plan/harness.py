@@ -265,8 +265,11 @@ def evaluate_fold(
     selection (the calibration's candidates are read from them). `only`: plan just these
     (participant, trial) demos."""
     q = quirks(mode)
-    models = TrainedModels(Path(models_dir) / mode / f"fold_{fold}", mode, fold, participants)
+    folder = Path(models_dir) / mode / f"fold_{fold}"
+    models = TrainedModels(folder, mode, fold, participants, inputs=Path(seg_dir) / mode)
     selector = _selector(selectors_dir, mode, fold, participants)
+    if selector is not None:
+        selector.check_pairs_with(models)
     others = majority_choices(ingest_dir, seg_dir, mode, training) if training else {}
     out = []
     for demo in test_demos(ingest_dir, seg_dir, mode, participants):

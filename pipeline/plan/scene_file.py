@@ -341,6 +341,7 @@ def plan_scene_file(path, models_dir, mode: str, selector_dir=None) -> dict:
         if not (Path(selector_dir) / SELECTOR_FILE).is_file():
             raise HlpError(f"{selector_dir}: no {SELECTOR_FILE} here; run `hlp select` first")
         selector = LearnedSelector(selector_dir, mode)
+        selector.check_pairs_with(models)
     if q.general_layout:
         scene, lengths, config, joints = read_layout(path)
         p = plan(scene, models, lengths, config, joints, q, selector=selector)

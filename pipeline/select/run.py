@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline import parallel
+from pipeline import parallel, store
 from pipeline.atomic import atomic_dir, claims
 from pipeline.core.modes import quirks
 from pipeline.errors import SourceError
@@ -101,6 +101,7 @@ def main(args) -> int:
     """`hlp` select: its options are declared in `pipeline/stages.py`."""
     params = read(SelectParams, args.params, overrides(args, "workers"))
     train = read(TrainParams, args.params)
+    store.check_trained_with(args.models, train)  # the models are of these settings
     t0 = time.perf_counter()
     report = run(params, train, args.ingest, args.segmented, args.models, args.out, args.quiet)
     for mode, folds in report["modes"].items():

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from pipeline import parallel, schemas, tables
+from pipeline import parallel, schemas, store, tables
 from pipeline.atomic import atomic_dir, claims
 from pipeline.errors import SourceError
 from pipeline.learning.fold import TABLES, fold_fits, fold_inputs, run_fit, save_fold
@@ -54,7 +54,12 @@ def run(params: TrainParams, seg_dir, out_dir, modes: tuple[str, ...], quiet: bo
         params.train_participants,
         np.random.default_rng(params.seed),
     )
-    report: dict = {"protocol": params.protocol, "folds": params.folds, "modes": {}}
+    report: dict = {
+        "protocol": params.protocol,
+        "folds": params.folds,
+        "train": params.model_dump(mode="json", exclude=store.TRAINED_WITH_EXCLUDES),
+        "modes": {},
+    }
     folds = {
         (m, k): fold_participants(splits, k, "train") for m in modes for k in range(params.folds)
     }
