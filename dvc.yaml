@@ -9,6 +9,8 @@ stages:
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/modes.py
     - pipeline/dataset.py
     - pipeline/display.py
     - pipeline/errors.py
@@ -93,6 +95,7 @@ stages:
     - pipeline/atomic.py
     - pipeline/cli.py
     - pipeline/core/__init__.py
+    - pipeline/core/exact.py
     - pipeline/core/geometry.py
     - pipeline/core/modes.py
     - pipeline/core/taskspace.py
@@ -229,8 +232,10 @@ stages:
         cache: false
     - reports/scene_heldout.png:
         cache: false
-    metrics:
     - reports/scene_heldout.json:
+        cache: false
+    metrics:
+    - reports/scene_heldout_metrics.json:
         cache: false
     plots:
     - reports/scene_heldout.csv:
@@ -388,24 +393,36 @@ stages:
     plots:
     - reports/confusion_reference.csv:
         cache: false
-        template: confusion
-        x: actual
-        y: predicted
+        template: confusion_counts
+        x: plan
+        y: person
+        x_label: the plan's decision (a row)
+        y_label: the person's decision
+        title: Row decisions, reference mode (rows of held-out trials)
     - reports/confusion_corrected.csv:
         cache: false
-        template: confusion
-        x: actual
-        y: predicted
+        template: confusion_counts
+        x: plan
+        y: person
+        x_label: the plan's decision (a row)
+        y_label: the person's decision
+        title: Row decisions, corrected mode (rows of held-out trials)
     - reports/s_hlp_by_participant.csv:
         cache: false
-        template: bar_horizontal
-        x: reference
+        template: bars_by_mode
+        x: s_hlp
         y: participant
+        x_label: mean s_HLP over the participant's test trials
+        y_label: held-out participant
+        title: s_HLP per held-out participant, both modes
     - reports/s_hlp_vs_object_rate.csv:
         cache: false
-        template: scatter
+        template: scatter_by_mode
         x: object_rate
         y: s_hlp
+        x_label: share of rows in which the participant moved an obstacle
+        y_label: mean s_HLP over their test trials
+        title: s_HLP against the participant's style (a dot a participant and mode)
     - reports/calibration_corrected.csv:
         cache: false
         template: linear
@@ -485,6 +502,8 @@ stages:
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/modes.py
     - pipeline/dataset.py
     - pipeline/display.py
     - pipeline/errors.py
@@ -512,6 +531,8 @@ stages:
     - pipeline/__init__.py
     - pipeline/atomic.py
     - pipeline/cli.py
+    - pipeline/core/__init__.py
+    - pipeline/core/modes.py
     - pipeline/errors.py
     - pipeline/results.py
     - pipeline/stages.py

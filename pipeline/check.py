@@ -22,6 +22,7 @@ FILES = (
     "reports/table1_metrics.json",
     "reports/generalisation_metrics.json",
     "reports/robot_metrics.json",
+    "reports/scene_heldout_metrics.json",
     "reports/table1.json",
 )
 TABLE1_KEYS = ("table1", "learned_selection")  # table1.json: only these sections' numbers

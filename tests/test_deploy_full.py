@@ -29,22 +29,33 @@ def test_the_sweep_ran_its_design():
     table, meta = read_records(FULL / "runs.parquet")
     design = json.loads((FULL / "design.json").read_text())
     params = meta["params"]
-    for key in ("conditions", "scenes", "seeds", "seed", "mode", "fold", "methods"):
+    for key in ("scenes", "seeds", "seed", "mode", "fold", "methods"):
         assert params[key] == design[key], key
+    # Committed one condition at a time, in the design's order: the first k of them.
+    conditions = list(params["conditions"])
+    assert conditions == design["conditions"][: len(conditions)], conditions
     assert params["speed_fraction"] == design["speed_fraction"]
     assert params["power_scenes"] == design["power_scenes"]
     assert params["optimiser"] == design["optimiser"]
     df = table.to_pandas()
     sweep = df[df["check"].isna()]
     n, seeds = design["scenes"], design["seeds"]
-    for condition in design["conditions"]:
+    assert set(sweep["condition"]) == set(conditions)
+    for condition in conditions:
         rows = sweep[sweep["condition"] == condition]
         for method in ("hlp", "sto", "corridor"):
             runs = rows[rows["method"] == method]
             assert len(runs) == n * seeds and set(runs["scene"]) == set(range(n)), method
             assert sorted(set(runs["seed"])) == list(range(seeds))
         assert len(rows[rows["method"] == "line"]) == n
-    # Every verdict is the kept sequence's, as its history's last entry says.
-    last = np.array([f[-1] for f in df["history_flags"]])
-    assert np.array_equal((last & 4) > 0, df["clean_success"].to_numpy())
+    # Every verdict is the kept sequence's executed again: its history's last entry (the
+    # rollout's) says the same, but for runs the report counts as clean in the rollout and
+    # not on replay (never the other way round).
+    last = (np.array([f[-1] for f in df["history_flags"]]) & 4) > 0
+    clean = df["clean_success"].to_numpy()
+    assert not (clean & ~last).any()
+    robot = json.loads((FULL / "robot.json").read_text())
+    replayed = sum(r["replay_not_clean_runs"] for t in robot["table"].values() for r in t.values())
+    sweep_last = last[df["check"].isna().to_numpy()]
+    assert replayed == int((sweep_last & ~clean[df["check"].isna().to_numpy()]).sum())
     assert (df["steps"] == [s[-1] for s in df["history_steps"]]).all()

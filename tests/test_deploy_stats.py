@@ -149,6 +149,11 @@ def test_the_report_decides_a_clear_lead_and_says_what_it_cannot():
         {"hlp": 0.0, "sto": 0.0, "corridor": 0.0, "line": 0.0}
     )
     assert set(result["seeds"]) == {"0", "1", "2"}
+    # One condition of a full sweep: the other three's pre-registered claims count at p = 1.
+    assert len(result["family"]) + len(result["pending"]) == 22 and len(result["pending"]) == 15
+    alone = stats.holm({k: v["p"] for k, v in result["family"].items()})
+    assert all(v["holm_p"] >= alone[k] for k, v in result["family"].items() if v["p"] is not None)
+    assert "15 pre-registered ones of the conditions not yet run" in text
 
 
 def test_a_small_run_is_labelled_smoke():

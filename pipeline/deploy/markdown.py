@@ -132,6 +132,20 @@ def _table(report: dict) -> list[str]:
     return lines
 
 
+def _pending(report: dict) -> str:
+    """The words for the pre-registered claims of conditions not yet run, if any."""
+    pending = report.get("pending") or []
+    if not pending:
+        return ""
+    conditions = sorted({k.split("/")[0] for k in pending})
+    return (
+        f" and the {len(pending)} pre-registered ones of the conditions not yet run "
+        f"({', '.join(SHORT.get(c, c) for c in conditions)}), counted at p = 1: "
+        f"{len(report['family']) + len(pending)} in all (conservative: a verdict decided now "
+        "stays decided when the others' real p-values replace the 1s)"
+    )
+
+
 def _comparisons(report: dict) -> list[str]:
     lines = [
         "## HLP against each opponent on the same scenes (clean success)",
@@ -139,7 +153,8 @@ def _comparisons(report: dict) -> list[str]:
         "Per scene d = HLP's share - the opponent's. Superiority: a two-sided paired t-test of "
         f"mean d = 0; equivalence: two one-sided t-tests of |mean d| >= {100 * stats.MARGIN:.0f} "
         "points. Holm's correction over every claim tested in this report "
-        f"({len(report['family'])} tests); a verdict needs a Holm p below {stats.ALPHA}.",
+        f"({len(report['family'])} tests){_pending(report)}; a verdict needs a Holm p below "
+        f"{stats.ALPHA}.",
         "",
         "| condition | opponent | scenes | HLP | opponent | HLP - opponent | ahead / behind / tied "
         "| p sup. | Holm | p equiv. | Holm | verdict | at half the budget |",
@@ -268,8 +283,8 @@ def _side_effects(report: dict) -> list[str]:
         "",
         f"| condition | method | runs | touched a fixed part | force >= {FORCE_LIMIT:.0f} N | "
         "strict, not clean | toppled | dropped | over the edge | in the hand | target knocked "
-        "| displaced (mean) | iterations (mean) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| displaced (mean) | iterations (mean) | clean in its rollout, not on replay |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c, methods in report["table"].items():
         for m, r in methods.items():
@@ -278,8 +293,14 @@ def _side_effects(report: dict) -> list[str]:
                 f"{r['force_over_limit_runs']} | {r['strict_not_clean_runs']} | "
                 f"{r['toppled_runs']} | {r['dropped_runs']} | {r['boundary_runs']} | "
                 f"{r['intruder_runs']} | {r['target_toppled_runs']} | {r['displaced_mean']:.2f} | "
-                f"{r['iterations_mean']:.1f} |"
+                f"{r['iterations_mean']:.1f} | {r.get('replay_not_clean_runs', 0)} |"
             )
+    lines += [
+        "",
+        "The last column: runs whose search stopped on a kept sequence its own rollout found a "
+        "clean success, which executed again from the start was not; each counts as the "
+        "execution says (not a clean success).",
+    ]
     return lines
 
 
@@ -292,7 +313,7 @@ def _power(report: dict) -> list[str]:
         lines.append(f"- **{name}**: {check['summary']} ({state})")
     detectable = report.get("detectable_difference", {})
     if detectable:
-        level = stats.ALPHA / max(1, len(report["family"]))
+        level = stats.ALPHA / max(1, len(report["family"]) + len(report.get("pending") or []))
         cells = [
             f"{SHORT.get(c, c)} vs {NAMES[b]} {_pts(v)}" for c, p in detectable.items()
             for b, v in p.items()

@@ -98,6 +98,10 @@ def method_summary(g: pd.DataFrame) -> dict:
     out["fixed_contact_runs"] = int((g["fixed_steps"] > 0).sum())
     out["force_over_limit_runs"] = int((g["max_force_n"] >= FORCE_LIMIT).sum())
     out["strict_not_clean_runs"] = int((g["strict_success"] & ~g["clean_success"]).sum())
+    # The search kept a sequence its rollout found clean, but executed again from the start
+    # it was not: the run counts as its execution says (a failure); counted, not hidden.
+    rollout_clean = np.array([bool(f[-1] & outcome.CLEAN) for f in g["history_flags"]], bool)
+    out["replay_not_clean_runs"] = int((rollout_clean & ~g["clean_success"].to_numpy()).sum())
     out["displaced_mean"] = float(g["displaced"].mean())
     return out
 
@@ -226,19 +230,20 @@ def build(records: pd.DataFrame, meta: dict) -> dict:
             for m in METHODS
             if (rows["method"] == m).any()
         }
-    decided = verdicts(sweep)
-    curves = anytime(sweep, budget)
-    half = verdicts(at_iterations(sweep, budget // 2))
     n = min((r["scenes"] for t in table.values() for r in t.values()), default=0)
+    full = n >= PREREGISTERED_SCENES
+    decided = verdicts(sweep, preregistered=full)
+    curves = anytime(sweep, budget)
+    half = verdicts(at_iterations(sweep, budget // 2), preregistered=full)
     detectable = {
         c: {
-            b: stats.detectable(r["sd"], r["scenes"], stats.ALPHA / max(1, len(decided["family"])))
+            b: stats.detectable(r["sd"], r["scenes"], stats.ALPHA / max(1, _tests(decided)))
             for b, r in p.items()
         }
         for c, p in decided["comparison"].items()
     }
     return {
-        "run": "full" if n >= PREREGISTERED_SCENES else "smoke",
+        "run": "full" if full else "smoke",
         "params": params,
         "models": meta.get("models"),
         "definitions": DEFINITIONS,
@@ -271,13 +276,19 @@ def without_cpu(value):
     return value
 
 
+def _tests(decided: dict) -> int:
+    """The size of Holm's family: the claims tested and those pending."""
+    return len(decided["family"]) + len(decided.get("pending", ()))
+
+
 def metrics(result: dict) -> dict:
     """`dvc metrics show`: each method's clean-success share per condition, with n."""
-    out = {"run": result["run"]}
+    run = f"robot_{result['run']}_run"  # robot_smoke_run: 3 scenes, decides nothing
+    out = {}
     for c, methods in result["table"].items():
         for m, r in methods.items():
-            out[f"{c}.{m}.clean_success"] = round(r["clean_success_rate"], 4)
-        out[f"{c}.scenes"] = next(iter(methods.values()))["scenes"]
+            out[f"{run}.{c}.{m}.clean_success"] = round(r["clean_success_rate"], 4)
+        out[f"{run}.{c}.scenes"] = next(iter(methods.values()))["scenes"]
     return out
 
 

@@ -100,6 +100,20 @@ def paper_claims(df: pd.DataFrame, comparison: dict) -> dict:
     }
 
 
+def _pending(comparison: dict) -> dict[str, float]:
+    """The pre-registered claims of the conditions not yet run (a full sweep committed one
+    condition at a time), each at p = 1: Holm's family is then the whole pre-registered one
+    from the first condition on. Conservative: the real p-values, when they come, can only
+    lower the Holm p of the claims already tested."""
+    family = {}
+    for c in (c for c in CONDITIONS if c not in comparison):
+        for b in OPPONENTS:
+            family[f"{c}/hlp-{b}/superiority"] = 1.0
+            family[f"{c}/hlp-{b}/equivalence"] = 1.0
+        family[f"{c}/hlp-sto/speed"] = 1.0
+    return family
+
+
 def _family(comparison: dict, claims: dict) -> dict[str, float | None]:
     """Every claim tested, named, with its raw p-value: Holm's family."""
     family = {}
@@ -115,15 +129,18 @@ def _family(comparison: dict, claims: dict) -> dict[str, float | None]:
     return family
 
 
-def verdicts(df: pd.DataFrame) -> dict:
-    """The comparisons, the paper's claims, Holm over all of them and the decisions."""
+def verdicts(df: pd.DataFrame, preregistered: bool = False) -> dict:
+    """The comparisons, the paper's claims, Holm over all of them and the decisions; with
+    `preregistered` (the full sweep) over the pre-registered family, the claims of conditions
+    not yet run counted at p = 1 (`_pending`)."""
     comparison = {}
     for c in [c for c in CONDITIONS if c in set(df["condition"])]:
         pairs = {b: compare(df, c, "hlp", b) for b in OPPONENTS}
         comparison[c] = {b: r for b, r in pairs.items() if r}
     claims = paper_claims(df, comparison)
     family = _family(comparison, claims)
-    adjusted = stats.holm(family)
+    pending = _pending(comparison) if preregistered else {}
+    adjusted = stats.holm({**family, **pending})
     for c, pairs in comparison.items():
         for b, r in pairs.items():
             r["holm_superiority"] = adjusted[f"{c}/hlp-{b}/superiority"]
@@ -144,6 +161,7 @@ def verdicts(df: pd.DataFrame) -> dict:
         "comparison": comparison,
         "claims": claims,
         "family": {k: {"p": family[k], "holm_p": adjusted[k]} for k in family},
+        "pending": sorted(pending),  # claims of conditions not yet run, counted at p = 1
     }
 
 

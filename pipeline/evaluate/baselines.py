@@ -140,7 +140,7 @@ def _plot(table: pd.DataFrame, human: float | None, path: Path) -> None:
 
     labels = list(dict.fromkeys(table["mode"] + ": " + table["block"]))
     methods = [m for m in METHODS if m in set(table["method"])]
-    fig, ax = plt.subplots(figsize=(11, 0.55 * len(labels) * len(methods) / 3 + 1.5))
+    fig, ax = plt.subplots(figsize=(11, 0.55 * len(labels) * len(methods) / 3 + 2.5))
     height = 0.8 / len(methods)
     for j, method in enumerate(methods):
         m = table[table["method"] == method]
@@ -157,7 +157,8 @@ def _plot(table: pd.DataFrame, human: float | None, path: Path) -> None:
     ax.invert_yaxis()
     ax.set_xlim(0, 1)
     ax.set_xlabel("s_HLP on unseen participants (bars: mean over trials; whiskers: 95% over folds)")
-    ax.legend(loc="lower left", fontsize=7)
+    # The legend outside the axes, below them: never over a bar.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=2, fontsize=8, frameon=False)
     fig.tight_layout()
     with atomic_file(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")

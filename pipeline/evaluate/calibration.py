@@ -157,7 +157,7 @@ def plot(rows: pd.DataFrame, path: Path, ks) -> None:
     ax.errorbar(
         ks,
         per_fold.mean(axis=1),
-        yerr=per_fold.std(axis=1, ddof=1),
+        yerr=1.96 * per_fold.std(axis=1, ddof=1) / np.sqrt(per_fold.shape[1]),
         marker="o",
         capsize=3,
         label="learned + per-person obstacle bias",
@@ -166,7 +166,7 @@ def plot(rows: pd.DataFrame, path: Path, ks) -> None:
     ax.set_xticks(ks, [str(k) for k in ks])
     ax.set_xlim(-0.3, ks.max() * 1.3)
     ax.set_xlabel("calibration demos of the test person (k)")
-    ax.set_ylabel("s_HLP on the person's other demos")
+    ax.set_ylabel("s_HLP on the person's other demos (95% interval over folds)")
     ax.set_title("Calibration to a new person (corrected mode, 5 folds)")
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()

@@ -134,8 +134,9 @@ def write(report: dict, df, reports_dir: Path) -> None:
     reports_dir.mkdir(parents=True, exist_ok=True)
     with atomic_file(reports_dir / "generalisation.json") as tmp:
         tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
-    headline = {  # `dvc metrics show`: the learned selection's s_HLP per block
-        block: round(entry["methods"][m]["s_hlp"], 3)
+    selection = {"hlp_learned": "learned_selection", "hlp": "paper_rule"}
+    headline = {  # `dvc metrics show`: the general mode's selection, s_HLP per block
+        f"general_mode.{block}_block.s_hlp_{selection[m]}": round(entry["methods"][m]["s_hlp"], 3)
         for block, entry in report["blocks"].items()
         for m in ["hlp_learned" if "hlp_learned" in entry["methods"] else "hlp"]
     }
@@ -157,27 +158,33 @@ def write(report: dict, df, reports_dir: Path) -> None:
 
 
 def _plot(report: dict, path: Path) -> None:
+    """Three panels of bars (mean over test trials) with 95% intervals over folds (the mean
+    over folds ± 1.96 std / sqrt(folds), as baselines.png); the legend below the panels."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     import matplotlib.pyplot as plt
 
     blocks = list(report["blocks"])
+    folds = report["folds"]
     methods = [m for m in METHODS if any(m in e["methods"] for e in report["blocks"].values())]
     width = 0.8 / len(methods)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.8), sharey=True)
     panels = {"s_hlp": "s_HLP", "exact": "exact moved set", "jaccard": "Jaccard of moved"}
     for ax, (key, title) in zip(axes, panels.items(), strict=True):
         for j, method in enumerate(methods):
             entries = [report["blocks"][b]["methods"].get(method) for b in blocks]
             values = [e[key] if e else np.nan for e in entries]
-            errors = [(e[f"{key}_folds"] or [0, 0])[1] if e else 0 for e in entries]
+            spread = [(e[f"{key}_folds"] or [0, 0])[1] if e else 0 for e in entries]
+            errors = [1.96 * sd / np.sqrt(folds) for sd in spread]
             x = np.arange(len(blocks)) + (j - (len(methods) - 1) / 2) * width
-            ax.bar(x, values, width, yerr=errors, capsize=2, label=method)
+            ax.bar(x, values, width, yerr=errors, capsize=2, label=NAMES[method])
         ax.set_xticks(np.arange(len(blocks)), blocks)
         ax.set_ylim(0, 1)
         ax.set_title(title)
-    axes[0].legend(loc="lower left", fontsize=7)
-    axes[0].set_ylabel("mean over test trials (± std over folds)")
-    fig.tight_layout()
+    axes[0].set_ylabel(f"mean over test trials (95% interval over {folds} folds)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle("The general mode on every block, against the person (unseen participants)")
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     with atomic_file(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)

@@ -276,29 +276,29 @@ def table1_report(df: pd.DataFrame, trials: pd.DataFrame, seg_dir, modes, folds:
 def write_reports(report: dict, df: pd.DataFrame, modes, reports_dir: Path) -> None:
     """table1.json/.md, the compact metrics, the plot data and plots, the timings."""
     reports_dir.mkdir(parents=True, exist_ok=True)
-    per_p = df.groupby(["participant", "mode"])["s_hlp"].mean().unstack()
-    with atomic_file(reports_dir / "s_hlp_by_participant.csv") as tmp:
-        per_p.to_csv(tmp)
+    per_p = df.groupby(["participant", "mode"])["s_hlp"].mean().round(6).reset_index()
+    with atomic_file(reports_dir / "s_hlp_by_participant.csv") as tmp:  # long: a row a mode
+        per_p[["participant", "mode", "s_hlp"]].to_csv(tmp, index=False)
     with atomic_file(reports_dir / "s_hlp_vs_object_rate.csv") as tmp:
         participant_style(df).round(6).to_csv(tmp, index=False)
     for mode in modes:
         part = df[df["mode"] == mode]
         conf = pd.DataFrame(
             {
-                "actual": np.concatenate([part["human_row1"], part["human_row2"]]),
-                "predicted": np.concatenate([part["plan_row1"], part["plan_row2"]]),
+                "person": np.concatenate([part["human_row1"], part["human_row2"]]),
+                "plan": np.concatenate([part["plan_row1"], part["plan_row2"]]),
             }
         )
         with atomic_file(reports_dir / f"confusion_{mode}.csv") as tmp:
             conf.to_csv(tmp, index=False)
     with atomic_file(reports_dir / "table1.json") as tmp:
         tmp.write_text(json.dumps(stamped(report), indent=2, allow_nan=False) + "\n")
-    headline = {  # `dvc metrics show`: s_HLP per mode (the rest in table1.json)
-        m: {"s_hlp": round(r["table1"]["s_hlp"]["mean"], 4)}
-        | ({"learned": round(r["learned_selection"]["s_hlp"]["mean"], 4)}
-           if "learned_selection" in r else {})
+    headline = {  # `dvc metrics show`: Table I's s_HLP per mode and selection, in words
+        f"table1.{m}_mode.s_hlp_{name}": round(r[key]["s_hlp"]["mean"], 4)
         for m, r in report["modes"].items()
-    }  # fmt: skip
+        for key, name in (("table1", "paper_rule"), ("learned_selection", "learned_selection"))
+        if key in r
+    }
     with atomic_file(reports_dir / "table1_metrics.json") as tmp:  # `dvc metrics show`
         tmp.write_text(json.dumps(headline, indent=1) + "\n")
     timings = {

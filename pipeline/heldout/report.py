@@ -176,6 +176,24 @@ def write(result: dict, trials: pd.DataFrame, reports_dir: Path) -> None:
         tmp.write_text(json.dumps(stamped(result), indent=2, allow_nan=False) + "\n")
     with atomic_file(reports_dir / "scene_heldout.md") as tmp:
         tmp.write_text(markdown(result))
+    headline = {  # `dvc metrics show`: scenes nobody in training did, named in words
+        "scene_heldout.s_hlp.learned_selection": round(result["methods"]["hlp_learned"]["s_hlp"], 4)
+        if "hlp_learned" in result["methods"]
+        else None,
+        "scene_heldout.s_hlp.line_rule": round(result["methods"]["line"]["s_hlp"], 4)
+        if "line" in result["methods"]
+        else None,
+        **{
+            f"scene_heldout.s_hlp.ceiling_{name}": round(entry["s_hlp"], 4)
+            for name, entry in result["ceiling"].items()
+        },
+        "scene_heldout.gap_closed": None
+        if result["gap_closed"] is None
+        else round(result["gap_closed"], 4),
+        "scene_heldout.trials": result["trials"],
+    }
+    with atomic_file(reports_dir / "scene_heldout_metrics.json") as tmp:
+        tmp.write_text(json.dumps(headline, indent=1, allow_nan=False) + "\n")
     entries = {**result["methods"], **result["ceiling"]}
     rows = [
         {"what": m, "s_hlp": round(r["s_hlp"], 4), "low": round(r["ci"][0], 4),
