@@ -53,6 +53,15 @@ class TrialTracks:
     arm_joints: tuple[str, ...] = ARM_JOINTS
 
 
+def blueprint(tabs: list, timeline: str | None = None) -> rrb.Blueprint:
+    """Every recording's layout: its tabs filling the window (the blueprint and selection
+    panels folded away, a click opens them), the time panel on `timeline`."""
+    panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
+    if timeline is not None:
+        panels.append(rrb.TimePanel(timeline=timeline, state="collapsed"))
+    return rrb.Blueprint(rrb.Tabs(*tabs), *panels)
+
+
 def save_recording(path: str | Path, blueprint: rrb.Blueprint, log) -> None:
     """Write a recording atomically: `log(rec)` logs into a stream saved at `path`."""
     path = Path(path)
@@ -112,7 +121,8 @@ def _log_layout(rec: rr.RecordingStream, root: str, layout: list[dict]) -> None:
                     sizes=[extent_to_display(row["width"], row["height"], row["depth"])],
                     colors=[COLORS[kind]],
                     fill_mode="solid" if kind != "boundary" else "majorwireframe",
-                    labels=[name],
+                    # the walls unlabelled (they frame the table); start and end named
+                    labels=None if kind == "boundary" else [kind],
                 ),
                 static=True,
             )
@@ -185,14 +195,18 @@ def _log_arm(rec: rr.RecordingStream, root: str, trial: TrialTracks) -> None:
 
 
 def scene_view(t: TrialTracks) -> rrb.Spatial3DView:
-    """The 3D view of a trial, the camera behind the participant."""
+    """The 3D view of a trial: the camera above and behind the participant's shoulder,
+    close enough that the table (0.74 x 0.60 m) fills the view."""
     return rrb.Spatial3DView(
         origin=f"trials/{t.name}",
         name=t.name,
-        eye_controls=rrb.EyeControls3D(
-            position=(0.0, -0.75, 1.75), look_target=(0.0, 0.0, 0.73), eye_up=(0, 0, 1)
-        ),
+        eye_controls=rrb.EyeControls3D(**EYE),
     )
+
+
+# Display frame (x right, y away from the participant, z up) [m]: 0.55 m behind the table's
+# centre and 0.5 m above it, looking at its centre.
+EYE = {"position": (0.0, -0.62, 1.22), "look_target": (0.0, -0.05, 0.72), "eye_up": (0, 0, 1)}
 
 
 _SUMMARY_LINE = re.compile(

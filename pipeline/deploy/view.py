@@ -24,8 +24,8 @@ from pipeline.deploy.outcome import FORCE_LIMIT
 from pipeline.deploy.scenes import TARGET_HEIGHT, TARGET_RADIUS, RobotScene
 from pipeline.deploy.sto import Execution
 
-ROBOT_COLOUR = (70, 75, 85, 255)
-HAND_COLOUR = (40, 40, 45, 255)
+ROBOT_COLOUR = (185, 195, 210, 255)  # light against the view's grey background
+HAND_COLOUR = (120, 130, 150, 255)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,6 +98,7 @@ class DeployView:
     """
 
     name: str
+    method: str
     scene: RobotScene
     time: np.ndarray
     parts: list[Part]
@@ -159,10 +160,13 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
         f"displaced {row['displaced']}, toppled {row['toppled']}, dropped {row['dropped']}, "
         f"over the edge {row['boundary']}, in the hand {row['intruders']}\n"
         f"robot-object contact steps {row['contact_steps']}, largest force "
-        f"{row['max_force_n']:.0f} N, robot-table contact steps {row['fixed_steps']}"
+        f"{row['max_force_n']:.0f} N, robot-table contact steps {row['fixed_steps']}\n\n"
+        "waypoints (magenta, numbered in the scene): "
+        + "; ".join(f"{k}. {label}" for k, label in enumerate(record["labels"], start=1))
     )
     return DeployView(
         name=f"{scene.name}_{row['method']}",
+        method=row["method"],
         scene=scene,
         time=run.time,
         parts=parts,
@@ -179,35 +183,46 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
     )
 
 
+METHOD_NAMES = {"hlp": "HLP", "sto": "STO", "corridor": "CORRIDOR", "line": "LINE"}
+# Display frame of the robot's world [m]: behind and to the right of the robot's base,
+# looking at the table's middle, close enough that the table fills the view.
+EYE = {"position": (0.45, -0.75, 1.5), "look_target": (-0.1, 0.3, 0.72), "eye_up": (0, 0, 1)}
+
+
 def save(path: str | Path, views: list[DeployView]) -> None:
-    """Write logs/deploy.rrd: a tab per run (3D view, outcome text, contact log)."""
+    """Write logs/deploy.rrd: a tab per scene, its methods side by side (the 3D view above
+    its outcome and contact log)."""
+    scenes: dict[str, list[DeployView]] = {}
+    for v in views:
+        scenes.setdefault(v.scene.name, []).append(v)
     tabs = [
         rrb.Horizontal(
-            rrb.Spatial3DView(
-                origin=f"deploy/{v.name}",
-                name=v.name,
-                eye_controls=rrb.EyeControls3D(
-                    position=(1.25, -1.1, 1.75), look_target=(0.0, 0.3, 0.75), eye_up=(0, 0, 1)
-                ),
+            *(
+                rrb.Vertical(
+                    rrb.Spatial3DView(
+                        origin=f"deploy/{v.name}",
+                        name=f"{METHOD_NAMES.get(v.method, v.method)}: {v.verdict}",
+                        eye_controls=rrb.EyeControls3D(**EYE),
+                        background=rrb.Background(color=(58, 62, 70)),
+                    ),
+                    rrb.Tabs(
+                        rrb.TextDocumentView(origin=f"deploy/{v.name}/info", name="outcome"),
+                        rrb.TextLogView(origin=f"deploy/{v.name}/events", name="contacts"),
+                    ),
+                    row_shares=[3, 2],
+                )
+                for v in runs
             ),
-            rrb.Vertical(
-                rrb.TextDocumentView(origin=f"deploy/{v.name}/info", name="outcome"),
-                rrb.TextLogView(origin=f"deploy/{v.name}/events", name="contacts"),
-            ),
-            column_shares=[3, 1],
-            name=v.name,
+            name=name,
         )
-        for v in views
+        for name, runs in scenes.items()
     ]
 
     def log(rec):
         for v in views:
             _log(rec, v)
 
-    blueprint = rrb.Blueprint(
-        rrb.Tabs(*tabs), rrb.TimePanel(timeline="sim_time"), collapse_panels=False
-    )
-    rerun_io.save_recording(path, blueprint, log)
+    rerun_io.save_recording(path, rerun_io.blueprint(tabs, "sim_time"), log)
 
 
 def _log(rec: rr.RecordingStream, v: DeployView) -> None:
@@ -215,7 +230,8 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
     root, s = f"deploy/{v.name}", v.scene
     w, d, h = s.table_width, s.table_depth, s.table_height
     index = [rr.TimeColumn("sim_time", duration=v.time)]
-    rec.log(f"{root}/info", rr.TextDocument(v.info, media_type="text/markdown"), static=True)
+    text = v.info.replace("\n", "\n\n")  # each line its own paragraph in Markdown
+    rec.log(f"{root}/info", rr.TextDocument(text, media_type="text/markdown"), static=True)
     rec.log(
         f"{root}/table",
         rr.Boxes3D(
@@ -228,7 +244,12 @@ def _log(rec: rr.RecordingStream, v: DeployView) -> None:
     )
     rec.log(
         f"{root}/waypoints",
-        rr.Points3D(v.waypoints, labels=v.labels, colors=rerun_io.COLORS["keypoint"], radii=0.01),
+        rr.Points3D(
+            v.waypoints,
+            labels=[str(k) for k in range(1, len(v.labels) + 1)],  # named in the outcome text
+            colors=rerun_io.COLORS["keypoint"],
+            radii=0.01,
+        ),
         static=True,
     )
     rec.log(
@@ -305,7 +326,12 @@ def _log_objects(rec: rr.RecordingStream, root: str, v: DeployView, index) -> No
                 colors=np.tile(rerun_io.COLORS["obstacle"], (n, 1)),
             )
         kind = rr.Boxes3D if o is not None and o.shape == "box" else rr.Cylinders3D
-        rec.log(f"{root}/objects/{name}", kind.from_fields(fill_mode="solid"), static=True)
+        label = "target" if o is None else name  # the names the plan's text uses
+        rec.log(
+            f"{root}/objects/{name}",
+            kind.from_fields(fill_mode="solid", labels=[label], show_labels=True),
+            static=True,
+        )
         rec.send_columns(f"{root}/objects/{name}", indexes=index, columns=columns)
 
 

@@ -181,8 +181,15 @@ def main(args) -> int:
     if args.rrd:
         from pipeline.evaluate.view import save_recording
 
+        shown = "corrected" if "corrected" in modes else modes[0]  # the README's lead
         save_recording(
-            args.rrd, args.ingest, args.segmented, args.models, modes[0], params.rerun_trials
+            args.rrd,
+            args.ingest,
+            args.segmented,
+            args.models,
+            shown,
+            params.rerun_trials,
+            args.selectors,
         )
     for mode, r in report.get("modes", {}).items():
         for name, t in (("", r["table1"]), (" learned selection", r.get("learned_selection"))):

@@ -16,16 +16,25 @@ from pipeline.core import taskspace as ts
 from pipeline.core.modes import quirks
 from pipeline.core.planner import plan
 from pipeline.dataset import display_name
+from pipeline.learning.selector import LearnedSelector
 from pipeline.models import TrainedModels
 from pipeline.segmented import human_of, segmented_demos, start_state
 from pipeline.splits import fold_participants
 
 
-def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int) -> list[str]:
-    """The first `count` segmented demos of fold 0's test participants, planned in `mode`."""
+def save_recording(
+    path, ingest_dir, seg_dir, models_dir, mode: str, count: int, selectors_dir=None
+) -> list[str]:
+    """The first `count` segmented demos of fold 0's test participants, planned in `mode`
+    with fold 0's learned selection when `selectors_dir` holds it (else the paper's rule)."""
     ingest_dir, seg_dir, models_dir = Path(ingest_dir), Path(seg_dir), Path(models_dir)
     splits = pq.read_table(models_dir / "splits.parquet")
     models = TrainedModels(models_dir / mode / "fold_0", mode)
+    selector = None
+    if selectors_dir is not None and (Path(selectors_dir) / mode / "fold_0").is_dir():
+        selector = LearnedSelector(Path(selectors_dir) / mode / "fold_0", mode, 0)
+        selector.check_pairs_with(models)
+    selection = "learned selection" if selector is not None else "least collision (the paper's)"
     q = quirks(mode)
     keypoints = pq.read_table(seg_dir / mode / "keypoints.parquet")
     views = []
@@ -36,8 +45,13 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
             mirror = row["mirrored"]
             scene = demo.inp.scene
             lengths, config, joints = start_state(demo.inp, row)
-            result = plan(scene, models, lengths, config, joints, q)
+            result = plan(scene, models, lengths, config, joints, q, selector=selector)
             human = human_of(row, scene)
+            names = [display_name(n) for n in scene.names]
+
+            def element(kind: str, index: int, names=names) -> str:
+                return f"gap {index + 1}" if kind == "gap" else names[index]
+
             kp = [
                 k
                 for k in keypoints.filter(
@@ -50,35 +64,36 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
             ]
             text = "\n".join(
                 [
-                    f"**{p} T{demo.trial:03d}** ({mode}, fold 0 models)"
-                    + (" mirrored" if mirror else ""),
+                    f"**{p} T{demo.trial:03d}** ({mode} mode, fold 0's models, {selection})"
+                    + (", mirrored (a left-hander)" if mirror else ""),
                     "",
+                    "| row | the person | the plan |",
+                    "|---|---|---|",
                     *(
-                        f"- row {r + 1}: human {human.decisions[r]} {human.elements[r] + 1}, "
-                        f"plan {result.decisions[r]} {result.elements[r].index + 1}"
+                        f"| {r + 1} | {element(human.decisions[r], human.elements[r])} | "
+                        f"{element(result.decisions[r], result.elements[r].index)} |"
                         for r in (0, 1)
                     ),
-                    f"- candidate paths: {result.candidate_paths}, "
-                    f"collision {result.collision:.4f}",
+                    "",
+                    f"Candidate paths {result.candidate_paths}; the plan's arm collision "
+                    f"{result.collision:.4f}. Yellow: the person's hand and keypoints; magenta: "
+                    "the plan's keypoints; white: the arm at each plan step (`plan_step`).",
                 ]
             )
             views.append(
                 PlanView(
                     name=f"{p}_T{demo.trial:03d}",
                     obstacles_c=scene.obstacles_c,
-                    obstacle_labels=[display_name(n) for n in scene.names],
+                    obstacle_labels=names,
                     gaps_bl=scene.gaps_bl,
                     target_c=scene.target_c,
                     hand_path=demo.inp.hand[: row["goal"] + 1],
                     human_keypoints=np.array([[k["hand_x"], k["hand_z"]] for k in kp]),
-                    human_labels=[
-                        k["element"]
-                        if k["kind"] == "gap"
-                        else f"{k['kind']} {k['element']}".strip()
-                        for k in kp
-                    ],
+                    human_labels=[_keypoint_label(k) for k in kp],
                     plan_keypoints=np.array([s.end_c[:2] for s in result.steps]),
-                    plan_labels=[f"plan: {s.label}" for s in result.steps],
+                    plan_labels=[
+                        f"plan {k + 1}: {display_name(s.label)}" for k, s in enumerate(result.steps)
+                    ],
                     plan_arms=np.array(
                         [
                             [s.joints[j] for j in ("neck", "shoulder", "elbow", "hand")]
@@ -90,6 +105,13 @@ def save_recording(path, ingest_dir, seg_dir, models_dir, mode: str, count: int)
             )
     save_plans(path, views)
     return [v.name for v in views]
+
+
+def _keypoint_label(k: dict) -> str:
+    """'gap 3', 'approach Long-1', 'end of move Med' (the obstacles' short names)."""
+    if k["kind"] == "gap":
+        return k["element"]
+    return f"{k['kind'].replace('_', ' ')} {display_name(k['element'] or '')}".strip()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -130,7 +152,7 @@ def save_plans(path: str | Path, views: list[PlanView]) -> None:
         for v in views:
             _log_plan(rec, v)
 
-    rerun_io.save_recording(path, rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False), log)
+    rerun_io.save_recording(path, rerun_io.blueprint(tabs, "plan_step"), log)
 
 
 def _flip(xz: np.ndarray) -> np.ndarray:

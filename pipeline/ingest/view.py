@@ -69,9 +69,7 @@ def _blueprint(trials: Iterable[rerun_io.TrialTracks]) -> rrb.Blueprint:
         )
         for t in trials
     ]
-    return rrb.Blueprint(
-        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
-    )
+    return rerun_io.blueprint(views, "trial_time")
 
 
 def save_trials(path: str | Path, trials: list[rerun_io.TrialTracks]) -> None:

@@ -291,7 +291,7 @@ def _log_overlay(
                 ],
                 colors=[rerun_io.COLORS["gap_chosen"] if chosen else rerun_io.COLORS["gap"]],
                 fill_mode="solid",
-                labels=[f"gap {k}" + (" (chosen)" if chosen else "")],
+                labels=[f"gap {k}" + (", chosen" if chosen else "")],
             ),
             static=True,
         )
@@ -305,19 +305,27 @@ def _log_overlay(
             ),
             static=True,
         )
+    # Keypoints numbered in the scene (long names at the far row pile up), named in the text.
     rec.log(
         f"{root}/keypoints",
         rr.Points3D(
             rerun_io.to_display(np.array([p for _, p, _ in overlay.keypoints])),
-            labels=[label for label, _, _ in overlay.keypoints],
+            labels=[str(k) for k in range(1, len(overlay.keypoints) + 1)],
             colors=[rerun_io.COLORS["keypoint"]] * len(overlay.keypoints),
             radii=[0.01] * len(overlay.keypoints),
         ),
         static=True,
     )
+    legend = "\n".join(
+        f"{k}. {label} (sample {sample})"
+        for k, (label, _, sample) in enumerate(overlay.keypoints, start=1)
+    )
     rec.log(
         f"{root}/decisions",
-        rr.TextDocument(overlay.decisions, media_type="text/markdown"),
+        rr.TextDocument(
+            f"{overlay.decisions}\n\n**Keypoints** (magenta, numbered in the scene)\n\n{legend}",
+            media_type="text/markdown",
+        ),
         static=True,
     )
     indexes = rerun_io.trial_indexes(trial.time)
@@ -364,9 +372,7 @@ def _demo_blueprint(trials: Iterable[rerun_io.TrialTracks]) -> rrb.Blueprint:
         )
         for t in trials
     ]
-    return rrb.Blueprint(
-        rrb.Tabs(*views), rrb.TimePanel(timeline="trial_time"), collapse_panels=False
-    )
+    return rerun_io.blueprint(views, "trial_time")
 
 
 def main(args) -> int:

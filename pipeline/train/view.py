@@ -1,8 +1,10 @@
 """logs/train.rrd: what the learners learned, one view per learner and metric.
 
 - Validation (a tab per mode): the accuracies (total, positive, negative class) of Cg, Co, Cc
-  and Cd on a 0-1 axis, the RMSE of Ra's two regressors [rad] on their own axis, over the
-  Monte-Carlo splits (timeline `mc_split`), one line per fold.
+  and Cd, the RMSE of Ra's two regressors [rad], over the Monte-Carlo splits (timeline
+  `mc_split`): each metric's mean over the folds as a line; for the total accuracy and the
+  RMSE also the lowest and highest fold, two thin lines of the same colour (the folds'
+  band); the axis spans the values drawn.
 - Training rows: the rows each split trained on, per learner, on its own axis.
 - Features (a tab per mode): each feature's distribution for the two classes, as the share
   of the class's examples per bin (30 equal bins over the feature's range), drawn as two
@@ -70,20 +72,21 @@ def save_recording(path, models_dir, seg_dir, modes, tables: dict, bins: int = 3
     save_training(path, scores, histograms)
 
 
-def _blueprint(modes: list[str], histograms: list[FeatureHistogram]) -> rrb.Blueprint:
-    unit = rrb.ScalarAxis(range=(0.0, 1.0))
+def _blueprint(
+    modes: list[str], histograms: list[FeatureHistogram], scores: list[LearnerScores]
+) -> rrb.Blueprint:
+    legend = rrb.PlotLegend(corner="RightBottom", visible=True)
     tabs = []
     for mode in modes:
         views = [
             rrb.TimeSeriesView(
-                origin=f"train/{mode}/{learner}/accuracy",
-                name=f"{learner}: validation accuracy",
-                axis_y=unit,
+                origin=f"train/{mode}/{learner}/{group}",
+                name=f"{learner}: {'validation accuracy' if group == 'accuracy' else 'RMSE [rad]'}",
+                axis_y=rrb.ScalarAxis(range=_span(scores, mode, learner)),
+                plot_legend=legend,
             )
-            for learner in CLASSIFIERS
-        ] + [
-            rrb.TimeSeriesView(origin=f"train/{mode}/{learner}/rmse", name=f"{learner}: RMSE [rad]")
-            for learner in REGRESSORS
+            for learner, group in [(c, "accuracy") for c in CLASSIFIERS]
+            + [(r, "rmse") for r in REGRESSORS]
         ]
         tabs.append(rrb.Grid(*views, name=f"validation ({mode})"))
     tabs.append(
@@ -106,7 +109,7 @@ def _blueprint(modes: list[str], histograms: list[FeatureHistogram]) -> rrb.Blue
         ]
         if views:
             tabs.append(rrb.Grid(*views, name=f"features ({mode})"))
-    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="mc_split"), collapse_panels=True)
+    return rerun_io.blueprint(tabs, "mc_split")
 
 
 def save_training(
@@ -115,19 +118,59 @@ def save_training(
     """Write logs/train.rrd."""
     modes = sorted({s.mode for s in scores} | {h.mode for h in histograms})
     save = rerun_io.save_recording
-    save(path, _blueprint(modes, histograms), lambda rec: _log(rec, scores, histograms))
+    save(path, _blueprint(modes, histograms, scores), lambda rec: _log(rec, scores, histograms))
+
+
+def _metrics(s: LearnerScores) -> list[str]:
+    return ["rmse"] if s.learner in REGRESSORS else [m for m in ACCURACIES if m in s.scores[0]]
+
+
+def _span(scores: list[LearnerScores], mode: str, learner: str) -> tuple[float, float]:
+    """The y range of a learner's panel: its values with a margin (accuracies up to 1, RMSE
+    from 0), so that lines bunched in a corner of a fixed 0-1 axis spread out."""
+    values = [
+        split[m]
+        for s in scores
+        if s.mode == mode and s.learner == learner
+        for split in s.scores
+        for m in _metrics(s)
+    ]
+    if not values:
+        return (0.0, 1.0)
+    lo, hi = min(values), max(values)
+    if learner in REGRESSORS:
+        return (0.0, 1.15 * hi if hi > 0 else 1.0)
+    pad = max(0.02, 0.1 * (hi - lo))
+    return (max(0.0, lo - pad), min(1.0, hi + pad) if hi + pad < 1.0 else 1.0)
+
+
+METRIC_COLOURS = {"total": (240, 240, 240), "positive": (230, 120, 60),
+                  "negative": (90, 140, 230), "rmse": (240, 240, 240)}  # fmt: skip
 
 
 def _log(rec: rr.RecordingStream, scores: list[LearnerScores], histograms) -> None:
+    groups: dict[tuple[str, str], list[LearnerScores]] = {}
+    for s in scores:
+        groups.setdefault((s.mode, s.learner), []).append(s)
+    for (mode, learner), folds in groups.items():
+        group = "rmse" if learner in REGRESSORS else "accuracy"
+        splits = min(len(s.scores) for s in folds)
+        index = [rr.TimeColumn("mc_split", sequence=np.arange(splits))]
+        for metric in _metrics(folds[0]):
+            values = np.array([[split[metric] for split in s.scores[:splits]] for s in folds])
+            colour = METRIC_COLOURS[metric]
+            series = {"mean": (values.mean(axis=0), f"{metric}, mean of {len(folds)} folds", 2.5)}
+            if metric in ("total", "rmse"):  # the folds' band of the headline metric
+                series["lowest"] = (values.min(axis=0), f"{metric}, lowest fold", 0.75)
+                series["highest"] = (values.max(axis=0), f"{metric}, highest fold", 0.75)
+            for name, (line, label, width) in series.items():
+                entity = f"train/{mode}/{learner}/{group}/{metric}/{name}"
+                lines = rr.SeriesLines(names=label, colors=[colour], widths=[width])
+                rec.log(entity, lines, static=True)
+                rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=line))
     for s in scores:
         splits = [rr.TimeColumn("mc_split", sequence=np.arange(len(s.scores)))]
-        group = "rmse" if s.learner in REGRESSORS else "accuracy"
-        metrics = ["rmse"] if group == "rmse" else [m for m in ACCURACIES if m in s.scores[0]]
-        for metric in metrics:
-            entity = f"train/{s.mode}/{s.learner}/{group}/{metric}/fold_{s.fold}"
-            rec.log(entity, rr.SeriesLines(names=f"{metric}, fold {s.fold}"), static=True)
-            values = np.array([split[metric] for split in s.scores], dtype=np.float64)
-            rec.send_columns(entity, indexes=splits, columns=rr.Scalars.columns(scalars=values))
+        metrics = _metrics(s)
         if "train_rows" in s.scores[0]:
             rows = np.array([split["train_rows"] for split in s.scores], dtype=np.float64)
             entity = f"rows/{s.learner}/{s.mode}/fold_{s.fold}"
