@@ -534,6 +534,8 @@ stages:
     - pipeline/core/__init__.py
     - pipeline/core/modes.py
     - pipeline/errors.py
+    - pipeline/plan/__init__.py
+    - pipeline/plan/heldout.py
     - pipeline/results.py
     - pipeline/stages.py
     outs:

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from pipeline.atomic import atomic_file
+from pipeline.plan.heldout import CEILING, METHODS
 
 SOURCES = {
     "ingest": "data/ingested/report.json",
@@ -98,7 +99,8 @@ def _heldout(h: dict) -> list[str]:
         "to every model that planned it (reports/scene_heldout.md):",
         "",
     ]
-    entries = [(f"`{k}`", v) for k, v in {**h["methods"], **h["ceiling"]}.items()]
+    entries = [(METHODS.get(k, k), v) for k, v in h["methods"].items()]
+    entries += [(f"ceiling: {CEILING.get(k, k)}", v) for k, v in h["ceiling"].items()]
     lines += [f"- {k}: {v['s_hlp']:.3f} [{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]" for k, v in entries]
     if h.get("gap_closed") is not None:
         ci = h["gap_closed_ci"]

@@ -173,11 +173,11 @@ def check_trained_with(models_dir: Path, train) -> None:
         raise HlpError(f"{path}: not the train stage's report ({exc})") from None
     if not isinstance(recorded, dict):
         raise HlpError(f"{path}: records no train settings; retrain with `hlp train`")
-    wanted = train.model_dump(mode="json", exclude=TRAINED_WITH_EXCLUDES)
-    differ = sorted(k for k in wanted.keys() | recorded.keys() if wanted.get(k) != recorded.get(k))
+    given = train.model_dump(mode="json", exclude=TRAINED_WITH_EXCLUDES)
+    differ = sorted(k for k in given.keys() | recorded.keys() if given.get(k) != recorded.get(k))
     if differ:
         said = ", ".join(f"{k} {recorded.get(k)!r}" for k in differ)
-        now = ", ".join(f"{k} {wanted.get(k)!r}" for k in differ)
+        now = ", ".join(f"{k} {given.get(k)!r}" for k in differ)
         raise HlpError(
             f"{models_dir} was trained with train {said}, but the params say {now}; "
             "retrain with `hlp train` (dvc repro), or give the params it was trained with"

@@ -60,7 +60,7 @@ PROCESS = re.compile(
     r"\bissues?\b|\btickets?\b|\b(?:this|a|the|earlier|previous|next) session\b"
     r"|targets? (?:met|missed|is missed|are missed)|\bwanted\b"
     r"|\b\d[\d.,]*[ -]?(?:s|ms|min|minutes?|h|hours?|points?)[ -]target\b"
-    r"|\(target:? *[<>=\d]|\btarget [<>=]|ratio [\d.]+ to the",
+    r"|\(target:? *[<>=\d]|\btarget [<>=≤≥]+ ?\d|ratio [\d.]+ to the",
     re.IGNORECASE,
 )
 
