@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from pipeline import store
 from pipeline.learning import learners as L
-from pipeline.learning import sampling, store
+from pipeline.learning import sampling
 from pipeline.splits import fold_participants, make_splits
 
 PEOPLE = [
