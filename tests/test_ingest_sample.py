@@ -145,8 +145,9 @@ def test_zip_and_folder_give_the_same_tables(sample_zip, tmp_path):
                 out.writestr(n, zf.read(n))
     a = run(IngestParams(workers=1), sub_zip, tmp_path / "a", quiet=True)
     b = run(IngestParams(workers=1), tmp_path / "tree", tmp_path / "b", quiet=True)
-    assert {k: v for k, v in a.items() if k != "source"} == {
-        k: v for k, v in b.items() if k != "source"
+    named = {"source", "sources"}  # the zip's and the folder's own names
+    assert {k: v for k, v in a.items() if k not in named} == {
+        k: v for k, v in b.items() if k not in named
     }
     for name in (
         "trials.parquet",
