@@ -65,9 +65,13 @@ def test_recordings_read_back(sample_ingest, sample_segment, sample_models, tmp_
         tmp_path / "train.rrd", sample_models, sample_segment, ("reference", "corrected"), TABLES
     )
     summary = rerun_io.summarize(tmp_path / "train.rrd")
-    # One view per learner and metric: accuracies, RMSEs and row counts on their own axes.
-    assert summary["train/reference/gap/accuracy/total/fold_0"]["rows"] == 2  # 2 MC splits
-    assert "train/reference/arm_sh/rmse/rmse/fold_0" in summary
+    # One view per learner: each metric's mean over the folds, the headline's lowest and
+    # highest fold beside it; RMSEs and row counts on their own axes.
+    for line in ("mean", "lowest", "highest"):
+        assert summary[f"train/reference/gap/accuracy/total/{line}"]["rows"] == 2  # 2 MC splits
+        assert f"train/reference/arm_sh/rmse/rmse/{line}" in summary
+    assert "train/reference/gap/accuracy/positive/mean" in summary
+    assert "train/reference/gap/accuracy/positive/lowest" not in summary
     assert "rows/gap/reference/fold_0" in summary
     assert "features/reference/path/collision/class_1" in summary
     from pipeline.evaluate.view import save_recording as save_plans
