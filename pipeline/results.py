@@ -38,8 +38,15 @@ def _load(root: Path) -> dict[str, dict | None]:
     return out
 
 
+def _n(x, spec: str = ".3f") -> str:
+    """A number as `spec` says, or '–' where a report has none (a sample too small for it)."""
+    if x is None or (isinstance(x, float) and x != x):
+        return "–"
+    return format(x, spec)
+
+
 def _ms(x: dict) -> str:
-    return f"{x['mean']:.3f} ± {x['std']:.3f}"
+    return f"{_n(x['mean'])} ± {_n(x['std'])}"
 
 
 def _ingest(r: dict, s: dict) -> list[str]:
@@ -101,11 +108,13 @@ def _heldout(h: dict) -> list[str]:
     ]
     entries = [(METHODS.get(k, k), v) for k, v in h["methods"].items()]
     entries += [(f"ceiling: {CEILING.get(k, k)}", v) for k, v in h["ceiling"].items()]
-    lines += [f"- {k}: {v['s_hlp']:.3f} [{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]" for k, v in entries]
+    for k, v in entries:
+        ci = v.get("ci") or [None, None]
+        lines.append(f"- {k}: {_n(v.get('s_hlp'))} [{_n(ci[0])}, {_n(ci[1])}]")
     if h.get("gap_closed") is not None:
-        ci = h["gap_closed_ci"]
-        lines.append(f"- the gap closed (learned - line) / (majority - line): "
-                     f"{h['gap_closed']:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]")  # fmt: skip
+        ci = h.get("gap_closed_ci") or [None, None]
+        gap = f"{_n(h['gap_closed'], '.2f')} [{_n(ci[0], '.2f')}, {_n(ci[1], '.2f')}]"
+        lines.append(f"- the gap closed (learned - line) / (majority - line): {gap}")
     return [*lines, ""]
 
 
@@ -114,10 +123,11 @@ def _curve(c: dict, k: dict | None) -> list[str]:
     for p in c["points"]:
         lines.append(
             f"- {p['selection']} selection, {p['size']} training participants: s_HLP "
-            f"{p['mean']:.3f} ({p['count']} draws)"
+            f"{_n(p['mean'])} ({p['count']} draws)"
         )
     if k:
-        text = ", ".join(f"k = {n}: {m:.3f}" for n, m in zip(k["ks"], k["s_hlp_mean"], strict=True))
+        pairs = zip(k["ks"], k["s_hlp_mean"], strict=True)
+        text = ", ".join(f"k = {n}: {_n(m)}" for n, m in pairs)
         lines.append(f"- calibration to a new person from k of their demos: {text}")
     return [
         *lines,
@@ -147,7 +157,7 @@ def _robot(r: dict) -> list[str]:
             v = p.get("verdict") or "not decided"
             verdicts.append(f"{100 * p['difference']:+.0f} points, {v}" if p else "–")
         lines.append(
-            f"| {c} | " + " | ".join(f"{m['clean_success_rate']:.0%}" for m in methods.values())
+            f"| {c} | " + " | ".join(_n(m['clean_success_rate'], '.0%') for m in methods.values())
             + " | " + " | ".join(verdicts) + " |"
         )  # fmt: skip
     return [*lines, ""]

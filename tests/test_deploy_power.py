@@ -113,6 +113,12 @@ def test_sto_keeps_the_cheapest_sequence_and_judges_it():
     # The kept sequence's verdict is what a fresh rollout of it says (never a noisy sample's).
     replay = sto.execute(problem, result.points, initial.steps)
     assert replay.outcome == result.outcome
+    # ... and the search does not depend on how its rollouts fall on threads (each starts
+    # with no warm start of the solver).
+    alone = sto.optimise(
+        problem, initial.points, initial.steps, SMALL, np.random.default_rng(0), threads=1
+    )
+    assert alone.history_cost == result.history_cost and alone.outcome == result.outcome
 
 
 def test_the_search_stops_by_its_rules():

@@ -90,8 +90,16 @@ class Roller:
         """Roll out and price K sequences (K, points, 9), each point held `steps` steps."""
         p = self.problem
         ctrl = p.controls(points, steps)
+        # Every rollout starts from the same state with no warm start: without
+        # `initial_warmstart` each one would inherit the solver's warm start from whichever
+        # rollout its thread's MjData ran before, and a kept sequence replayed alone could
+        # end otherwise (seen: 2 of 270 optimised runs' verdicts, errors of 1e-6 m).
         states, sensors = self.runner.rollout(
-            p.model, self.datas, np.tile(p.state0, (len(points), 1)), ctrl
+            p.model,
+            self.datas,
+            np.tile(p.state0, (len(points), 1)),
+            ctrl,
+            initial_warmstart=np.zeros((len(points), p.model.nv)),
         )
         bad = ~(np.isfinite(states).all(axis=(1, 2)) & np.isfinite(sensors).all(axis=(1, 2)))
         if bad.any():  # diverged physics: priced out, never kept
