@@ -20,6 +20,7 @@ import rerun.blueprint as rrb
 
 from pipeline import rerun_io
 from pipeline.deploy import world
+from pipeline.deploy.markdown import NAMES
 from pipeline.deploy.outcome import FORCE_LIMIT
 from pipeline.deploy.scenes import TARGET_HEIGHT, TARGET_RADIUS, RobotScene
 from pipeline.deploy.sto import Execution
@@ -183,7 +184,6 @@ def make_view(scene: RobotScene, model: mujoco.MjModel, run: Execution, record: 
     )
 
 
-METHOD_NAMES = {"hlp": "HLP", "sto": "STO", "corridor": "CORRIDOR", "line": "LINE"}
 # Display frame of the robot's world [m]: behind and to the right of the robot's base,
 # looking at the table's middle, close enough that the table fills the view.
 EYE = {"position": (0.45, -0.75, 1.5), "look_target": (-0.1, 0.3, 0.72), "eye_up": (0, 0, 1)}
@@ -201,7 +201,7 @@ def save(path: str | Path, views: list[DeployView]) -> None:
                 rrb.Vertical(
                     rrb.Spatial3DView(
                         origin=f"deploy/{v.name}",
-                        name=f"{METHOD_NAMES.get(v.method, v.method)}: {v.verdict}",
+                        name=f"{NAMES.get(v.method, v.method)}: {v.verdict}",
                         eye_controls=rrb.EyeControls3D(**EYE),
                         background=rrb.Background(color=(58, 62, 70)),
                     ),
